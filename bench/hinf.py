@@ -90,7 +90,7 @@ def main():
         A, B, C, D = _arrays(P)
         nz = hr._normalize_d12_d21(*plant, nmeas, ncon, name)
         lb, start, _ = hr._gamma_lower_bound(nz)
-        _, first_feasible, _ = hr._upper_bracket(nz, lb, start, None)
+        first_feasible = next(t for t in hr._gamma_iteration(nz, lb, start, None, RTOL)[2] if t.ok)
         K, g_design, g_ours, _, diag = hr._solve(plant, nmeas, ncon, RTOL, 1.01, None, name)
         g0, gtol = first_feasible.gamma, RTOL * g_ours
 

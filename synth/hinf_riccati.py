@@ -88,24 +88,21 @@ from synth.augw import check_partition
 from synth.closedloop import lower_lft
 from synth.design import Design
 from synth.errors import DesignError, InfeasibleError, NumericalError, SynthError, VerificationError
+from synth.gamma_iteration import GammaSearchFailed, gamma_iteration
 
 __all__ = ["hinfsyn", "mixsyn"]
 
 _EPS = np.finfo(float).eps
 _SQRT_EPS = float(np.sqrt(_EPS))
-_GROWTH = 4.0  # geometric growth/shrink factor of the bracket search
-_SEARCH_SPAN = 1e12  # give up after γ grew by this factor beyond the start
 _NORM_RTOL = 1e-9  # relative tolerance of the verifying hinfnorm
 _VERIFY_TOL = 100 * _NORM_RTOL + np.sqrt(_EPS)  # ‖T_zw‖∞ ≤ γ(1 + tol): hinfnorm's error + round-off
-_PUSH = 0.45  # endgame: a test is placed this fraction of the tolerance beyond the predicted root
 _FINITE = 10.0  # X ⪰ 0 test: the largest eigenvalue of X must be resolved to 1/_FINITE (``_psd_test``)
-_CLOSE = 0.95  # endgame: a test this fraction of the tolerance inside a bracket end closes the bracket
 
 # Direct LAPACK (f2py) calls: the γ-tests run on small matrices, where the per-call checks and
 # conversions of numpy.linalg / scipy.linalg would cost more than the factorizations themselves.
 _gees, _trsen, _gesv, _syevd = lapack.dgees, lapack.dtrsen, lapack.dgesv, lapack.dsyevd
 _gesdd, _geev, _getrf, _getrs, _gecon = lapack.dgesdd, lapack.dgeev, lapack.dgetrf, lapack.dgetrs, lapack.dgecon
-_lange, _gebal = lapack.dlange, lapack.dgebal
+_lange, _gebal, _trsyl = lapack.dlange, lapack.dgebal, lapack.dtrsyl
 
 
 def _noop_select(re, im):  # dgees needs a callback even when not sorting
@@ -151,6 +148,9 @@ class _Normalized:
     C: np.ndarray
     ham_x: tuple  # (H0, Gb, Gc, R0, E) of the X Hamiltonian (``_hamiltonian_x``)
     ham_y: tuple  # same for Y
+    d11_bound: float = 0.0  # γ must exceed it (``_d11_bound``)
+    zero_x: bool = False  # X(γ) = 0 for every γ (``_zero_solution``)
+    zero_y: bool = False  # Y(γ) = 0 for every γ
 
     @property
     def sizes(self):
@@ -167,8 +167,9 @@ class _GammaTest:
     (not ⪰ 0) or "rho" (ρ(XY) ≥ γ²).  ``margins`` holds, for the conditions
     evaluated, a signed margin (> 0 where the condition holds) that is
     continuous in γ across its boundary and nearly linear in log γ there
-    (``_psd_test``: ±1/λ of X or Y; ``_rho_margin``: log γ − ½ log ρ(XY)).
-    ``rho`` is ρ(XY) (nan when not evaluated).
+    (``_psd_test``: ±1/λ of X or Y; ``_rho_margin``: log γ − ½ log ρ(XY)), and
+    ``slopes`` their derivatives d margin / d log γ where computed
+    (``_derivative_form``).  ``rho`` is ρ(XY) (nan when not evaluated).
     """
 
     gamma: float
@@ -176,6 +177,7 @@ class _GammaTest:
     failed: str
     reason: str
     margins: dict
+    slopes: dict
     X: np.ndarray | None = None
     Y: np.ndarray | None = None
     rho: float = float("nan")
@@ -252,7 +254,25 @@ def _normalize_d12_d21(A, B, C, D, nmeas, ncon, name) -> _Normalized:
     Ddot1[range(p1, p), range(m1 - nmeas, m1)] = 1.0
     return _Normalized(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, Tu=Tu, Ty=Ty, d=dsc, cond_u=cu, cond_y=cy,
                        B=Bn, C=Cn, ham_x=_hamiltonian_data(A, Bn, C1, D1dot, m1),
-                       ham_y=_hamiltonian_data(A.T, Cn.T, B1.T, Ddot1.T, p1))
+                       ham_y=_hamiltonian_data(A.T, Cn.T, B1.T, Ddot1.T, p1), d11_bound=_d11_bound(D11, ncon, nmeas),
+                       zero_x=p1 == ncon and _zero_solution(A - B2 @ C1),
+                       zero_y=m1 == nmeas and _zero_solution(A - B1 @ C2))
+
+
+def _zero_solution(A_h) -> bool:
+    """Whether X = 0 is the stabilizing solution of the X equation for every admissible γ,
+    given D12 square (p1 = ncon); with A_h = A − B2 D12⁻¹ C1 (normalized: A − B2 C1).
+
+    With D1• = [D11 I], R(γ) [0; I] = D1•ᵀ for every γ, so R⁻¹ D1•ᵀ = [0; I]: the constant
+    term C1ᵀ(I − D1• R⁻¹ D1•ᵀ) C1 vanishes and Aₓ = A − B2 C1, whatever D11 (γ above the D11
+    bound).  X = 0 is then the stabilizing solution iff A_h is Hurwitz (here with a margin of
+    100 n ε ‖A_h‖₁): the output-estimation special problem (ZDG §16.8).  Dually Y = 0 when
+    D21 is square (nmeas = m1, disturbance feedforward) and A − B1 C2 is Hurwitz.  The
+    γ-iteration then solves only the other equation, and ρ(XY) = 0."""
+    if A_h.size == 0:
+        return True
+    wr = _geev(A_h, compute_vl=0, compute_vr=0)[0]
+    return bool(wr.max() < -100 * A_h.shape[0] * _EPS * _lange("1", A_h))
 
 
 def _balance_states(A, B, C):
@@ -297,10 +317,10 @@ def _d11_blocks(nz: _Normalized):
     return nz.D11[:r, :c], nz.D11[:r, c:], nz.D11[r:, :c], nz.D11[r:, c:]
 
 
-def _d11_bound(nz: _Normalized) -> float:
-    """γ > max(σ̄[D1111 D1112], σ̄[D1111; D1121]) (ZDG Thm 17.11)."""
-    n, m1, m2, p1, p2 = nz.sizes
-    return max(_sigma_max(nz.D11[:p1 - m2]), _sigma_max(nz.D11[:, :m1 - p2]))
+def _d11_bound(D11, ncon, nmeas) -> float:
+    """γ > max(σ̄[D1111 D1112], σ̄[D1111; D1121]) (ZDG Thm 17.11) for the normalized D11."""
+    p1, m1 = D11.shape
+    return max(_sigma_max(D11[:p1 - ncon]), _sigma_max(D11[:, :m1 - nmeas]))
 
 
 def _parrott_bound(nz: _Normalized):
@@ -336,11 +356,36 @@ def _parrott_bound(nz: _Normalized):
     return parrott, p11
 
 
+def _h2_bound(nz: _Normalized) -> float:
+    """Lower bound √ρ(X₂Y₂) on γ_opt from the stabilizing solutions at γ = ∞ (the H2 Riccati
+    equations; R(γ)⁻¹ tends to R0's Schur complement on the control/measurement block).
+
+    The stabilizing solution is nonincreasing in γ, so X(γ) ⪰ X₂ ⪰ 0 and Y(γ) ⪰ Y₂ ⪰ 0 where
+    they exist, hence ρ(X(γ)Y(γ)) ≥ ρ(X₂Y₂) and γ² > ρ(XY) needs γ > √ρ(X₂Y₂).  0 when X₂ or
+    Y₂ is not computed (no stabilizing solution), and without computing when X or Y is
+    identically 0 (``_zero_solution``)."""
+    if nz.zero_x or nz.zero_y:
+        return 0.0
+    sols = []
+    for ham, k in ((nz.ham_x, nz.B1.shape[1]), (nz.ham_y, nz.C1.shape[0])):
+        H0, Gb, Gc, R0, _ = ham
+        Ri = np.zeros_like(R0)
+        Ri[k:, k:] = np.linalg.inv(R0[k:, k:])
+        X = _stable_subspace_solution(H0 - Gb @ Ri @ Gc)[0]
+        if X is None:
+            return 0.0
+        sols.append(X)
+    X2, Y2 = sols
+    ly, Vy, _ = _syevd(Y2, compute_v=1)
+    Lh = Vy * np.sqrt(np.maximum(ly, 0.0))
+    return math.sqrt(max(float(_syevd(Lh.T @ X2 @ Lh, compute_v=0)[0][-1]), 0.0))
+
+
 def _gamma_lower_bound(nz: _Normalized):
     """Step 2: (γ_lb, start of the upper search, D11 bound)."""
-    d11 = _d11_bound(nz)
+    d11 = nz.d11_bound
     parrott, p11 = _parrott_bound(nz)
-    lb = max(d11, parrott)
+    lb = max(d11, parrott, _h2_bound(nz))
     start = 2.0 * lb if lb > 0 else (p11 if p11 > 0 else 1.0)
     return lb, start, d11
 
@@ -368,36 +413,38 @@ def _hamiltonian_y(nz: _Normalized, gamma: float):
     return _hamiltonian(*nz.ham_y, gamma)
 
 
-def _graph_basis_solution(H, balance):
+def _graph_basis_solution(H, balance, h1=None):
     """X = Z21 Z11⁻¹ from the stable invariant subspace [Z11; Z21] of H (ordered real Schur
     form, LAPACK dgees + dtrsen; with ``balance`` H is first scaled by LAPACK dgebal, a
-    diagonal similarity, and Z scaled back).  Returns (X symmetrized, min |Re λ(H)|, reason);
-    X is None when H has an eigenvalue with |Re λ| ≤ 100 (2n) ε ‖H‖₁ (the backward error of
-    the Schur form: the stable and antistable halves cannot be separated) or Z11 is singular."""
+    diagonal similarity, and Z scaled back).  H is not modified; ``h1`` is ‖H‖₁ if known.
+    Returns (X symmetrized, min |Re λ(H)|, reason, basis) with basis = (T11, Z11, LU factors
+    and pivots of Z11ᵀ): H [Z11; Z21] = [Z11; Z21] T11.  X is None when H has an eigenvalue
+    with |Re λ| ≤ 100 (2n) ε ‖H‖₁ (the backward error of the Schur form: the stable and
+    antistable halves cannot be separated) or Z11 is singular."""
     n = H.shape[0] // 2
     if balance:
         H, _, _, scale, info = _gebal(H, scale=1, permute=0)
         if info != 0:
-            return None, 0.0, "balancing failed"
-    tol = 100 * 2 * n * _EPS * _lange("1", H)
-    T, _, wr, _, Z, _, info = _gees(_noop_select, H, sort_t=0, overwrite_a=1)
+            return None, 0.0, "balancing failed", None
+        h1 = None
+    T, _, wr, _, Z, _, info = _gees(_noop_select, H, sort_t=0)
     if info != 0:
-        return None, 0.0, "Schur decomposition failed"
+        return None, 0.0, "Schur decomposition failed", None
     gap = float(np.abs(wr).min())
-    if gap <= tol:
-        return None, gap, "Hamiltonian has eigenvalues on the imaginary axis"
-    select = (wr < 0).astype(np.int32)
-    if np.count_nonzero(select) != n:
-        return None, gap, "Hamiltonian has no n-dimensional stable subspace"
-    _, Z, *_, info = _trsen(select, T, Z, job="N", overwrite_t=1, overwrite_q=1)
+    if gap <= 200 * n * _EPS * (_lange("1", H) if h1 is None else h1):
+        return None, gap, "Hamiltonian has eigenvalues on the imaginary axis", None
+    T, Z, _, _, m, _, _, info = _trsen(wr < 0, T, Z, job="N", overwrite_t=1, overwrite_q=1)
+    if m != n:
+        return None, gap, "Hamiltonian has no n-dimensional stable subspace", None
     if info != 0:
-        return None, gap, "reordering of the Schur form failed"
+        return None, gap, "reordering of the Schur form failed", None
     if balance:
         Z = scale[:, None] * Z
-    _, _, X, info = _gesv(Z[:n, :n].T, Z[n:, :n].T)
+    lu, piv, X, info = _gesv(Z[:n, :n].T, Z[n:, :n].T)
+    X = 0.5 * (X + X.T)
     if info != 0 or not math.isfinite(X.sum()):
-        return None, gap, "the stable subspace is not a graph (Z11 singular)"
-    return 0.5 * (X + X.T), gap, ""
+        return None, gap, "the stable subspace is not a graph (Z11 singular)", None
+    return X, gap, "", (T[:n, :n], Z[:n, :n], lu, piv)
 
 
 def _stable_subspace_solution(H):
@@ -408,25 +455,29 @@ def _stable_subspace_solution(H):
     σ = 2^round(½ log2(‖Qh‖₁/‖Gh‖₁)) equalizes the off-diagonal blocks (the scaling of SLICOT
     SB02MD; exact, as a power of 2; σ = 1 when a block is below √ε ‖H‖₁, i.e. zero up to
     round-off).  X̃ is then in the unit of the orthonormal basis Z: for an exact Lagrangian
-    basis σ_min(Z11) = 1/√(1 + ‖X̃‖₂²) (CS decomposition).
+    basis σ_min(Z11) = 1/√(1 + ‖X̃‖₂²) (CS decomposition).  H is scaled in place.
 
-    Returns (X, check, reason) with check = (σ, δ, H̃) for ``_psd_test``:
+    Returns (X, check, basis, reason) with check = (σ, δ, H̃) for ``_psd_test``:
     δ = ε ‖H̃‖₁ / (2 min |Re λ(H̃)|) bounds, to first order, the error of the computed subspace
-    (backward error of the Schur form over the gap between stable and antistable eigenvalues).
+    (backward error of the Schur form over the gap between stable and antistable eigenvalues),
+    and basis as returned by ``_graph_basis_solution`` (the similarity is diagonal, so the
+    closed-loop matrix A_cl = Ah − Gh X = Z11 T11 Z11⁻¹ is that of H, not only of H̃).
     """
     n = H.shape[0] // 2
     q, g, h1 = _lange("1", H[n:, :n]), _lange("1", H[:n, n:]), _lange("1", H)
     sigma = 1.0
     if min(q, g) > _SQRT_EPS * h1:  # a block at round-off level (zero in exact arithmetic) is not scaled up
         sigma = 2.0 ** round(0.5 * math.log2(q / g))
-        H[:n, n:] *= sigma
-        H[n:, :n] /= sigma
-        h1 = _lange("1", H)
-    Hs = H.copy()
-    X, gap, why = _graph_basis_solution(H, balance=False)
+        if sigma != 1.0:
+            H[:n, n:] *= sigma
+            H[n:, :n] /= sigma
+            h1 = _lange("1", H)
+    X, gap, why, basis = _graph_basis_solution(H, balance=False, h1=h1)
     if X is None:
-        return None, None, why
-    return sigma * X, (sigma, _EPS * h1 / (2 * gap), Hs), ""
+        return None, None, None, why
+    if sigma != 1.0:
+        X *= sigma
+    return X, (sigma, _EPS * h1 / (2 * gap), H), basis, ""
 
 
 def _psd_test(X, check, vectors):
@@ -452,238 +503,166 @@ def _psd_test(X, check, vectors):
     Margin (in X, not X̃, so that its unit does not change with γ): 1/λ_max > 0 where X passes
     (∞ for X = 0), 1/λ_min < 0 where it fails (continuous through λ = ±∞ and, with
     λ ≈ c/(γ − γ_X), nearly linear in γ); nan (no information) where X is unbounded at working
-    precision."""
+    precision.  The eigenvectors (``vectors``) are returned whether X passes or fails."""
     sigma, delta, Hs = check
     lam, V, info = _syevd(X, compute_v=int(vectors))
     if info != 0:
         return False, np.nan, lam, None, "eigenvalues could not be computed"
+    V = V if vectors else None
     lo, hi = lam[0] / sigma, lam[-1] / sigma
     if lo < -_SQRT_EPS * (1.0 + max(abs(lo), abs(hi))):
-        return False, 1.0 / lam[0], lam, None, f"lambda_min = {lam[0]:.3g}"
+        return False, 1.0 / lam[0], lam, V, f"lambda_min = {lam[0]:.3g}"
     if _FINITE * delta * hi >= 1.0:
-        X2, _, why = _graph_basis_solution(Hs, balance=True)
+        X2, _, why, _ = _graph_basis_solution(Hs, balance=True)
         lam2 = _syevd(X2, compute_v=0)[0] if X2 is not None else None
         if lam2 is None or lam2[0] < -_SQRT_EPS * (1.0 + max(abs(lam2[0]), abs(lam2[-1]))) \
                 or abs(lam2[-1] - hi) * _FINITE > hi:
             found = f"{lam2[-1] * sigma:.3g}" if lam2 is not None else why
             return False, np.nan, lam, None, (f"unbounded at working precision: lambda_max = {lam[-1]:.3g}, "
                                               f"{found} from the balanced Hamiltonian")
-    return True, (1.0 / lam[-1] if hi > 0 else np.inf), lam, (V if vectors else None), ""
+    return True, (1.0 / lam[-1] if hi > 0 else np.inf), lam, V, ""
+
+
+def _derivative_form(basis, X, RiGc, k, gamma):
+    """dX/dγ of the stabilizing solution X, as (W, LU factors of Z11ᵀ) for ``_quadratic``.
+
+    Differentiating the Riccati equation of H(γ) = H0 − Gb R(γ)⁻¹ Gc (``_hamiltonian``) at
+    its stabilizing solution gives the Lyapunov equation
+    A_clᵀ X′ + X′ A_cl = [−X I] H′(γ) [I; X] = 2γ F_wᵀ F_w, A_cl = Ah − Gh X,
+    because H′ = −2γ Gb R⁻¹ E R⁻¹ Gc and [−X I] Gb = −(Gc [I; X])ᵀ for both Hamiltonians;
+    F_w is the first k rows of F = −R⁻¹ Gc [I; X] (the worst-case disturbance gain), and
+    X′ ⪯ 0 (X is nonincreasing in γ).  With A_cl = Z11 T11 Z11⁻¹ (``basis``) and
+    W = Z11ᵀ X′ Z11 it is the quasi-triangular T11ᵀ W + W T11 = 2γ (F_w Z11)ᵀ (F_w Z11)
+    (LAPACK dtrsyl: no further factorization).  None if dtrsyl fails."""
+    T11, Z11, lu, piv = basis
+    n = X.shape[0]
+    FZ = (RiGc[:k, :n] + RiGc[:k, n:] @ X) @ Z11
+    W, scale, info = _trsyl(T11, T11, (2.0 * gamma) * (FZ.T @ FZ), trana="T")
+    if info < 0 or not scale > 0:
+        return None
+    return W / scale, lu, piv
+
+
+def _quadratic(form, a):
+    """aᵀ X′ a for the derivative form of ``_derivative_form``: wᵀ W w with Z11 w = a."""
+    W, lu, piv = form
+    w = _getrs(lu, piv, a, trans=1)[0]
+    return float(w @ W @ w)
+
+
+class _Slopes(dict):
+    """Slopes d margin / d log γ of one γ-test, each computed when first read (``pending``
+    holds the computations); a condition without one reads as nan."""
+
+    def __init__(self):
+        super().__init__()
+        self.pending = {}
+
+    def __missing__(self, key):
+        compute = self.pending.pop(key, None)
+        value = compute() if compute is not None else math.nan
+        self[key] = value
+        return value
+
+
+def _lazy_form(basis, X, RiGc, k, gamma):
+    """``_derivative_form`` of one Riccati solution, computed on the first call only."""
+    cache = []
+
+    def form():
+        if not cache:
+            cache.append(_derivative_form(basis, X, RiGc, k, gamma))
+        return cache[0]
+    return form
+
+
+def _eigenvalue_slope(form, v, lam, gamma):
+    """d(1/λ)/d log γ = −γ (vᵀ X′ v)/λ² of the eigenvalue λ of X with unit eigenvector v."""
+    f = form()
+    return math.nan if f is None else -gamma * _quadratic(f, v) / lam**2
+
+
+def _rho_slope(fx, fy, X, r, rho, gamma):
+    """d/d log γ of log γ − ½ log ρ(XY): 1 − (γ/2ρ) dρ/dγ, dρ/dγ = (X r)ᵀ Y′ (X r)/ρ + rᵀ X′ r
+    (``_admissible``)."""
+    f, g = fx(), fy()
+    if f is None or g is None:
+        return math.nan
+    return 1.0 - 0.5 * gamma * (_quadratic(g, X @ r) / rho + _quadratic(f, r)) / rho
 
 
 def _rho_margin(gamma, rho):
     """Margin of ρ(XY) < γ²: log γ − ½ log ρ.  Linear in log γ with slope 1 where ρ(XY) varies
-    slowly, so its root is predicted well from one test.  ∞ (no information) for ρ ≤ √ε γ²:
-    the slope-1 root would lie a factor ε^(-1/4) below γ, which says nothing about the bracket,
-    and ρ may be round-off of XY = 0."""
+    slowly.  ∞ (no information) for ρ ≤ √ε γ²: the root would lie a factor ε^(-1/4) or more
+    below γ, which says nothing about the bracket, and ρ may be round-off of XY = 0."""
     return math.log(gamma) - 0.5 * math.log(rho) if rho > _SQRT_EPS * gamma**2 else math.inf
 
 
-def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
-    """Step 3: the four conditions of ZDG Thm 17.11 at γ."""
-    margins: dict = {}
+def _riccati_condition(nz: _Normalized, which: str, gamma: float, margins: dict, slopes: _Slopes):
+    """X ⪰ 0 (``which`` = "X") or Y ⪰ 0 ("Y") at γ, recording its margin and (pending) slope.
+
+    Returns (solution or None, eigenvalues, eigenvectors, derivative form or None, failed,
+    reason) with failed "" when the condition holds, "hamiltonian" when the solution does not
+    exist, else ``which``.  The slope is that of the eigenvalue the margin is taken from."""
+    ham, k = (nz.ham_x, nz.B1.shape[1]) if which == "X" else (nz.ham_y, nz.C1.shape[0])
+    if nz.zero_x if which == "X" else nz.zero_y:
+        n = nz.A.shape[0]
+        margins[which] = math.inf
+        return np.zeros((n, n)), np.zeros(n), np.eye(n), None, "", ""
     try:
-        Hx = _hamiltonian_x(nz, gamma)[0]
+        H, RiGc = _hamiltonian(*ham, gamma)
     except NumericalError as exc:  # γ at the D11 bound: R(γ) singular, not admissible
-        return _GammaTest(gamma, False, "hamiltonian", str(exc), margins)
-    X, cx, why = _stable_subspace_solution(Hx)
+        return None, None, None, None, "hamiltonian", str(exc)
+    X, check, basis, why = _stable_subspace_solution(H)
     if X is None:
-        return _GammaTest(gamma, False, "hamiltonian", "X: " + why, margins)
-    ok, margins["X"], _, _, why = _psd_test(X, cx, vectors=False)
+        return None, None, None, None, "hamiltonian", f"{which}: {why}"
+    ok, margins[which], lam, V, why = _psd_test(X, check, vectors=True)
+    form = None
+    if V is not None:
+        form = _lazy_form(basis, X, RiGc, k, gamma)
+        if math.isfinite(margins[which]):
+            i = -1 if ok else 0
+            slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)
     if not ok:
-        return _GammaTest(gamma, False, "X", f"X is not positive semidefinite ({why})", margins, X)
-    try:
-        Hy = _hamiltonian_y(nz, gamma)[0]
-    except NumericalError as exc:
-        return _GammaTest(gamma, False, "hamiltonian", str(exc), margins, X)
-    Y, cy, why = _stable_subspace_solution(Hy)
-    if Y is None:
-        return _GammaTest(gamma, False, "hamiltonian", "Y: " + why, margins, X)
-    ok, margins["Y"], ly, Vy, why = _psd_test(Y, cy, vectors=True)
-    if not ok:
-        return _GammaTest(gamma, False, "Y", f"Y is not positive semidefinite ({why})", margins, X, Y)
+        return X, lam, V, form, which, f"{which} is not positive semidefinite ({why})"
+    return X, lam, V, form, "", ""
+
+
+def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
+    """Step 3: the four conditions of ZDG Thm 17.11 at γ, with margins and their slopes.
+
+    Slope of the ρ margin: with Y = L Lᵀ, u the unit top eigenvector of Lᵀ X L and r = L u
+    (a right eigenvector of YX; X r a left one, rᵀ X r = ρ), first-order perturbation of
+    the simple eigenvalue ρ of YX gives dρ/dγ = ((X r)ᵀ Y′ (X r))/ρ + rᵀ X′ r."""
+    margins: dict = {}
+    slopes = _Slopes()
+    if not gamma > nz.d11_bound:
+        return _GammaTest(gamma, False, "hamiltonian", f"gamma <= the D11 bound {nz.d11_bound:.6g}", margins, slopes)
+    X, _, _, fx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
+    if failed:
+        return _GammaTest(gamma, False, failed, why, margins, slopes, X)
+    Y, ly, Vy, fy, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
+    if failed:
+        return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y)
+    if nz.zero_x or nz.zero_y:
+        margins["rho"] = math.inf
+        return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0)
     Lh = Vy * np.sqrt(np.maximum(ly, 0.0))  # Y = Lh Lhᵀ, ρ(XY) = λmax(Lhᵀ X Lh)
-    rho = float(_syevd(Lh.T @ X @ Lh, compute_v=0)[0][-1])
+    mu, U, _ = _syevd(Lh.T @ X @ Lh, compute_v=1)
+    rho = float(mu[-1])
     margins["rho"] = _rho_margin(gamma, rho)
+    if math.isfinite(margins["rho"]) and fx is not None and fy is not None:
+        slopes.pending["rho"] = lambda: _rho_slope(fx, fy, X, Lh @ U[:, -1], rho, gamma)
     ok = rho < gamma**2
     return _GammaTest(gamma, ok, "" if ok else "rho", "" if ok else f"rho(XY) = {rho:.6g} >= gamma^2",
-                      margins, X, Y, rho)
+                      margins, slopes, X, Y, rho)
 
 
 # --------------------------------------------------- step 4: γ-iteration
-class _Infeasible(Exception):
-    def __init__(self, message, bracket):
-        super().__init__(message)
-        self.bracket = bracket
-
-
-def _upper_bracket(nz, lb, start, gamma_max):
-    """Grow γ from ``start`` by _GROWTH until admissible; returns (lo, test_hi, tests)."""
-    lo, g, tests = lb, start if gamma_max is None else min(start, gamma_max), []
-    limit = start * _SEARCH_SPAN if gamma_max is None else gamma_max
-    while True:
-        t = _admissible(nz, g)
-        tests.append(t)
-        if t.ok:
-            return lo, t, tests
-        lo = max(lo, g)
-        if g >= limit:
-            raise _Infeasible(f"no admissible gamma up to {g:.6g} (last test: {t.reason})", (lo, float("inf")))
-        g = min(g * _GROWTH, limit)
-
-
-def _lower_bracket(nz, hi_test, tests):
-    """Without a positive lower bound, shrink γ until a test fails (floor: 1e-12 of the start)."""
-    g, floor = hi_test.gamma, hi_test.gamma * 1e-12
-    while g > floor:
-        g /= _GROWTH
-        t = _admissible(nz, g)
-        tests.append(t)
-        if not t.ok:
-            return g, hi_test
-        hi_test = t
-    return floor, hi_test
-
-
-def _secant_root(p, q):
-    """Root in log γ of the line through (log γ, margin) points p, q; None if flat or not finite."""
-    (x1, f1), (x2, f2) = p, q
-    if f1 == f2:
-        return None
-    return x2 - f2 * (x2 - x1) / (f2 - f1)
-
-
-def _mobius_root(pts):
-    """Root of the Möbius model through three (log γ, margin) points.
-
-    Inverse interpolation with x(f) = (a f + b)/(c f + 1), so the root is x(0) = b.
-    The model is exact for a margin 1/λ with λ = κ/(γ − γ*) + δ (an eigenvalue of
-    X or Y passing through infinity at γ*, ``_psd_test``) and for a linear margin
-    (c = 0).  Solved by Cramer's rule on x − x₀ and f/max|f| (for scaling); None
-    if the 3 × 3 system is (numerically) singular."""
-    (x0, f0), (x1, f1), (x2, f2) = pts
-    fs = max(abs(f0), abs(f1), abs(f2))
-    if not fs > 0:
-        return None
-    f0, f1, f2 = f0 / fs, f1 / fs, f2 / fs
-    y1, y2 = x1 - x0, x2 - x0
-    # rows [f_i, 1, −f_i y_i] (a, b, c)ᵀ = y_i with y_0 = 0; b = det_b / det (Cramer)
-    det = f0 * (f1 * y1 - f2 * y2) + f1 * f2 * (y2 - y1)
-    size = abs(f0) * (abs(f1 * y1) + abs(f2 * y2)) + abs(f1 * f2) * (abs(y1) + abs(y2))
-    if not abs(det) > 1e-12 * size:
-        return None
-    return x0 + f0 * y1 * y2 * (f1 - f2) / det
-
-
-def _predict(tests, L, H):
-    """Predicted root of the margins, (r, uncertainty e) in log γ, or (None, None).
-
-    γ_opt is where the first of the conditions X ⪰ 0, Y ⪰ 0, ρ(XY) < γ² fails
-    as γ decreases, so r is the highest root, inside (L, H), over the margins of
-    X, Y and ρ(XY).  Per condition, from its three latest evaluations the Möbius
-    root (``_mobius_root``), else (or if that leaves the bracket) the secant root
-    of the latest two; with one evaluation, for ρ(XY) only, the slope-1 model of
-    ``_rho_margin`` (ρ(XY) held fixed).  e is the disagreement of the Möbius and
-    secant roots (a tenth of the step from the latest test when only one model
-    applies).  r = −∞ when every root lies at or below L."""
-    pts = {"X": [], "Y": [], "rho": []}  # latest three (log γ, margin) per condition
-    for t in reversed(tests):
-        x = None
-        for key, m in t.margins.items():
-            if len(pts[key]) < 3 and -np.inf < m < np.inf:
-                x = math.log(t.gamma) if x is None else x
-                pts[key].append((x, m))
-        if all(len(p) == 3 for p in pts.values()):
-            break
-    best, below = None, False
-    x_last = math.log(tests[-1].gamma)
-    for key, p in pts.items():
-        mob = _mobius_root(p) if len(p) == 3 else None
-        sec = _secant_root(p[1], p[0]) if len(p) >= 2 else (
-            p[0][0] - p[0][1] if len(p) == 1 and key == "rho" else None)
-        inside = [c for c in (mob, sec) if c is not None and L < c < H]
-        below = below or any(c is not None and c <= L for c in (mob, sec))
-        if not inside:
-            continue
-        r = inside[0]
-        e = abs(mob - sec) if len(inside) == 2 else 0.1 * abs(r - x_last)
-        if best is None or r > best[0]:
-            best = (r, e)
-    if best is None:
-        return (-np.inf, None) if below else (None, None)
-    return best
-
-
-def _place_test(r, e, L, H, tol_t):
-    """Where to test next (log γ) given the predicted root r in (L, H) with uncertainty e.
-
-    With the offset s = min(_PUSH·tol, 2 max(e, tol/20)): if a test _CLOSE·tol
-    inside an end lies beyond r ± s, test there (the expected outcome closes the
-    bracket); otherwise test _PUSH·tol beyond r toward the farther end (the
-    expected outcome leaves r close to the new end, and the next such test closes
-    the bracket).  Always at least min(tol, width)/4 inside (L, H)."""
-    s = min(_PUSH * tol_t, 2.0 * max(e, tol_t / 20))
-    x_hi, x_lo = H - _CLOSE * tol_t, L + _CLOSE * tol_t
-    slack_hi = (r - s) - x_hi if x_hi > L else -np.inf  # test at x_hi expected to fail
-    slack_lo = x_lo - (r + s) if x_lo < H else -np.inf  # test at x_lo expected to pass
-    if max(slack_hi, slack_lo) >= 0:
-        x = x_hi if slack_hi >= slack_lo else x_lo
-    else:
-        x = r + (_PUSH * tol_t if H - r > r - L else -_PUSH * tol_t)
-    d = min(tol_t, H - L) / 4
-    return min(max(x, L + d), H - d)
-
-
-def _next_log_gamma(tests, lo, lo_t, hi_t, tol_t, history):
-    """Next test point in log γ and the predicted root used (None for a bisection step).
-
-    ``history`` holds the earlier predictions.  A prediction is used while the
-    predictions contract (each moves by at most half as much as the one before,
-    the Brent-type safeguard) or the bracket is within 64 tol (where margins are noisy); otherwise the step
-    is the geometric mean of the bracket.  When every prediction lies at or below
-    a lower bound that no test has confirmed (lo_t is None), that bound is tested
-    just above it (_CLOSE·tol): Parrott bounds are often attained, and otherwise
-    the failed test gives the lower end margins."""
-    L, H = math.log(lo), math.log(hi_t.gamma)
-    r, e = _predict(tests, L, H)
-    if r is None or r == -np.inf:
-        history.append(None)
-        if r == -np.inf and lo_t is None:
-            return L + min(_CLOSE * tol_t, (H - L) / 4), None
-        return 0.5 * (L + H), None
-    prev = [h for h in history if h is not None][-2:]
-    history.append(r)
-    if len(prev) == 2 and abs(r - prev[1]) > 0.5 * abs(prev[1] - prev[0]) and H - L > 64 * tol_t:
-        return 0.5 * (L + H), None
-    return _place_test(r, e, L, H, tol_t), r
-
-
 def _gamma_iteration(nz: _Normalized, lb, start, gamma_max, rtol):
-    """Step 4: returns (test at γ_opt, bracket, tests) with hi/lo − 1 ≤ rtol.
-
-    Bracket [lo, hi]: lo is the lower bound or the largest γ that failed, hi the
-    smallest admissible γ.  Each step predicts γ_opt as the highest root of the
-    margins of X, Y and ρ(XY) (``_predict``) and places the test by
-    ``_place_test``; a bisection (geometric mean) replaces it while the
-    predictions do not contract (``_next_log_gamma``), so the worst case is
-    bisection.
-    """
-    lo, hi_t, tests = _upper_bracket(nz, lb, start, gamma_max)
-    if lo <= 0.0:
-        lo, hi_t = _lower_bracket(nz, hi_t, tests)
-    lo_t = next((t for t in reversed(tests) if not t.ok and t.gamma == lo), None)
-    tol_t = math.log1p(rtol)
-    history = []
-    while math.log(hi_t.gamma / lo) > tol_t:
-        x, r = _next_log_gamma(tests, lo, lo_t, hi_t, tol_t, history)
-        t = _admissible(nz, float(math.exp(x)))
-        tests.append(t)
-        if t.ok:
-            hi_t = t
-        else:
-            lo, lo_t = t.gamma, t
-    return hi_t, (float(lo), float(hi_t.gamma)), tests
-
+    """Step 4 (:func:`synth.gamma_iteration.gamma_iteration` on ``_admissible``): returns
+    (test at γ_opt, bracket, tests) with hi/lo − 1 ≤ rtol."""
+    return gamma_iteration(lambda g: _admissible(nz, g), lb, start, gamma_max, rtol)
 
 
 # ------------------------------------------------- step 5: central controller
@@ -864,7 +843,7 @@ def hinfsyn(P, nmeas: int, ncon: int, *, gamma_rtol: float = 1e-6, gamma_backoff
     try:
         K, gamma, gamma_opt, certificate, diag = _solve(plant, nmeas, ncon, gamma_rtol, gamma_backoff, gamma_max,
                                                         name)
-    except _Infeasible as exc:
+    except GammaSearchFailed as exc:
         why = _explain(control.ss(*plant), nmeas, ncon)
         raise InfeasibleError(f"design '{name}': {exc}" + (f"; violated assumptions: {why}" if why else ""),
                               gamma_bracket=exc.bracket) from None

@@ -26,6 +26,7 @@ from pathlib import Path
 import control
 import numpy as np
 import pytest
+import scipy.linalg
 
 import synth.hinf_riccati as hr
 from synth.augw import augw
@@ -364,10 +365,38 @@ def test_unstabilizable_plant_reports_the_finding():
 
 
 def test_gamma_max_below_optimum_is_infeasible_with_bracket():
-    with pytest.raises(InfeasibleError) as exc:
+    # gamma_opt = 9.508; 8.0 is above the H2 lower bound sqrt(rho(X2 Y2)) = 7.311, so the search
+    # tests up to gamma_max; 5.0 is below that bound, which decides without a test.
+    with pytest.raises(InfeasibleError, match="no admissible gamma up to 8") as exc:
+        hinfsyn(sgc97_plant(), 1, 1, gamma_max=8.0)
+    lo, hi = exc.value.gamma_bracket
+    assert lo == pytest.approx(8.0) and hi == np.inf
+    with pytest.raises(InfeasibleError, match="not above the lower bound 7.311") as exc:
         hinfsyn(sgc97_plant(), 1, 1, gamma_max=5.0)
     lo, hi = exc.value.gamma_bracket
-    assert lo == pytest.approx(5.0) and hi == np.inf
+    assert lo == pytest.approx(h2_gamma_bound(sgc97_plant(), 1, 1), rel=1e-9) and hi == np.inf
+
+
+def h2_gamma_bound(P, nmeas, ncon):
+    """sqrt(rho(X2 Y2)) from the two H2 Riccati equations solved by scipy (an independent solver):
+    X2 for (A, B2, C1'C1, D12'D12, cross C1'D12), Y2 for the dual (A', C2', B1 B1', D21 D21', B1 D21')."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (P.A, P.B, P.C, P.D))
+    m1, p1 = B.shape[1] - ncon, C.shape[0] - nmeas
+    B1, B2, C1, C2 = B[:, :m1], B[:, m1:], C[:p1], C[p1:]
+    D12, D21 = D[:p1, m1:], D[p1:, :m1]
+    X2 = scipy.linalg.solve_continuous_are(A, B2, C1.T @ C1, D12.T @ D12, s=C1.T @ D12)
+    Y2 = scipy.linalg.solve_continuous_are(A.T, C2.T, B1 @ B1.T, D21 @ D21.T, s=B1 @ D21.T)
+    return float(np.sqrt(np.max(np.linalg.eigvals(X2 @ Y2).real)))
+
+
+def test_h2_lower_bound_holds_and_matches_scipy():
+    # The bound sqrt(rho(X2 Y2)) <= gamma_opt (X(gamma) >= X2, Y(gamma) >= Y2): on SGC97 Ex. 7 it is
+    # 7.311 against gamma_opt 9.5081 (DESIGN.md oracle); on SB10FD 4.895 against 10.1843.
+    for P, nmeas, ncon, gamma_opt in [(sgc97_plant(), 1, 1, 9.5081), (sb10fd()[1], 2, 2, 10.1843)]:
+        nz = hr._normalize_d12_d21(*hr._plant_arrays(P, nmeas, ncon, "x"), nmeas, ncon, "x")
+        bound = hr._h2_bound(nz)
+        assert bound == pytest.approx(h2_gamma_bound(P, nmeas, ncon), rel=1e-9)
+        assert 0 < bound < gamma_opt
 
 
 @pytest.mark.parametrize("kw", [{"gamma_rtol": 0.0}, {"gamma_backoff": 0.99}, {"gamma_max": -1.0}])

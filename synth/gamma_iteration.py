@@ -1,0 +1,312 @@
+"""γ-iteration: the smallest admissible γ to a relative tolerance (step 4 of synth.hinf_riccati).
+
+The search only needs a test ``test(γ)`` that says whether γ is admissible and,
+for each condition it evaluated, a signed *margin* (> 0 where the condition
+holds) that is continuous in γ across the condition's boundary, with its slope
+d margin / d log γ.  :mod:`synth.hinf_riccati` supplies them for X ⪰ 0, Y ⪰ 0
+(±1/λ of the eigenvalue of X or Y that passes through infinity) and ρ(XY) < γ²
+(log γ − ½ log ρ(XY)).  Admissibility is monotone: if γ passes, every larger γ
+passes (ZDG Thm 17.11), so the set of admissible γ is [γ_opt, ∞).
+
+Steps, all in t = log γ:
+
+1. upward search (``_upper_bracket``): from a data-derived start, each failed
+   test predicts the root of its margins; the next test is placed a little
+   beyond that prediction, but never more than a factor ``GROWTH`` above the
+   failed test (so a poor prediction costs no more than geometric growth);
+2. without a positive lower bound, a downward search by ``GROWTH`` until a test
+   fails (``_lower_bracket``);
+3. refinement of the bracket [lo, hi] to hi/lo − 1 ≤ rtol: the next γ is the
+   highest root predicted from the margins (``_predict``) and placed just beyond
+   it so that the expected outcome closes the bracket (``_place_test``).
+
+Prediction (``_hermite_mobius_root``): an eigenvalue passing through infinity
+at t* behaves as λ = κ/(t − t*) + δ, i.e. the margin m = 1/λ is a Möbius
+function of t.  From the latest two tests of a condition, the value and slope of
+the one and the value of the other fix κ, δ and t*; the same with the roles
+exchanged gives a second root, and their difference is the uncertainty of the
+prediction.  The model is exact for that eigenvalue model and, as δ → ∞, for a
+linear margin (ρ(XY) varying slowly); with a single test, Newton's step
+t − m/m′.  Safeguards: a bisection step (geometric mean) replaces the prediction
+while predictions do not contract (each moves by at most half as much as the one
+before, Brent's rule) outside the final 64 tol; when every prediction lies below
+a lower bound that no test has confirmed, that bound is tested first (Parrott
+bounds are often attained).  The worst case is therefore bisection.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+__all__ = ["GammaSearchFailed", "gamma_iteration"]
+
+GROWTH = 4.0  # largest factor between consecutive tests of the upward and downward searches
+SEARCH_SPAN = 1e12  # give up after γ grew by this factor beyond the start
+_PUSH = 0.45  # endgame: a test is placed this fraction of the tolerance beyond the predicted root
+_CLOSE = 0.95  # endgame: a test this fraction of the tolerance inside a bracket end closes the bracket
+_UP_PUSH = 0.05  # upward search: a test is placed this far (in log γ) beyond the prediction, at least
+
+
+class GammaSearchFailed(Exception):
+    """No admissible γ was found; ``bracket`` = (largest γ that failed, ∞)."""
+
+    def __init__(self, message, bracket):
+        super().__init__(message)
+        self.bracket = bracket
+
+
+# ------------------------------------------------------------- prediction
+def _slope(test, key):
+    """d margin / d log γ of a condition at a test (nan where not available); ``test.slopes``
+    may compute it on first access."""
+    try:
+        return test.slopes[key]
+    except KeyError:
+        return math.nan
+
+
+def _hermite_mobius_root(p, s0, q):
+    """Root t* of the margin model m = (t − t*)/(κ + δ (t − t*)) through p = (t0, m0) with
+    slope s0 and through q = (t1, m1); None when the data do not determine it.
+
+    With λ = 1/m = κ/u + δ, u = t − t*: λ0 − λ1 = κ (1/u0 − 1/u1) and λ0′ = −κ/u0²
+    give u0 = −(m1 − m0) m0 d / ((m1 − m0) m0 − s0 d m1), d = t1 − t0 (multiplied
+    through by m0² m1 so that no margin is inverted).  Newton's step u0 = m0/s0 is
+    the limit m1 → m0 + s0 d (a linear margin)."""
+    (t0, m0), (t1, m1) = p[:2], q[:2]
+    d = t1 - t0
+    den = (m1 - m0) * m0 - s0 * d * m1
+    if d == 0 or not den != 0 or not math.isfinite(s0):
+        return None
+    root = t0 + (m1 - m0) * m0 * d / den
+    return root if math.isfinite(root) else None
+
+
+def _secant_root(p, q):
+    """Root of the line through the (t, margin) points p and q; None if flat."""
+    (x1, f1), (x2, f2) = p[:2], q[:2]
+    return None if f1 == f2 else x2 - f2 * (x2 - x1) / (f2 - f1)
+
+
+def _mobius_root(pts):
+    """Root of the Möbius model through three (t, margin) points.
+
+    Inverse interpolation with t(f) = (a f + b)/(c f + 1), so the root is t(0) = b: exact
+    for the margin model of ``_hermite_mobius_root`` and for a linear margin (c = 0).
+    Solved by Cramer's rule on t − t₀ and f/max|f| (for scaling); None if the 3 × 3
+    system is (numerically) singular."""
+    (x0, f0), (x1, f1), (x2, f2) = (p[:2] for p in pts)
+    fs = max(abs(f0), abs(f1), abs(f2))
+    if not fs > 0:
+        return None
+    f0, f1, f2 = f0 / fs, f1 / fs, f2 / fs
+    y1, y2 = x1 - x0, x2 - x0
+    # rows [f_i, 1, −f_i y_i] (a, b, c)ᵀ = y_i with y_0 = 0; b = det_b / det (Cramer)
+    det = f0 * (f1 * y1 - f2 * y2) + f1 * f2 * (y2 - y1)
+    size = abs(f0) * (abs(f1 * y1) + abs(f2 * y2)) + abs(f1 * f2) * (abs(y1) + abs(y2))
+    if not abs(det) > 1e-12 * size:
+        return None
+    return x0 + f0 * y1 * y2 * (f1 - f2) / det
+
+
+def _condition_points(tests):
+    """Latest three (t, margin, test) with a finite margin, per condition, newest first."""
+    pts: dict = {}
+    for t in reversed(tests):
+        x = math.log(t.gamma)
+        for key, m in t.margins.items():
+            if -math.inf < m < math.inf and len(pts.setdefault(key, [])) < 3:
+                pts[key].append((x, m, t))
+    return pts
+
+
+def _condition_roots(key, p):
+    """Predicted roots of one condition, most trusted first, and their uncertainty (None if
+    unknown), from its points p (``_condition_points``).
+
+    Two or more points: the Möbius root with the slope of the newest point through the
+    second (``_hermite_mobius_root``); the same with the second's slope gives the
+    uncertainty.  Without slopes, the three-point Möbius and the secant roots.  One point of
+    the ρ condition: Newton's step (slope 1, the slope where ρ(XY) varies slowly, if none)."""
+    if len(p) >= 2:
+        s0 = _slope(p[0][2], key)
+        r0 = _hermite_mobius_root(p[0], s0, p[1]) if math.isfinite(s0) else None
+        if r0 is not None:
+            r1 = _hermite_mobius_root(p[1], _slope(p[1][2], key), p[0])
+            return [r0], (abs(r0 - r1) if r1 is not None else None)
+        roots = [r for r in (_mobius_root(p) if len(p) == 3 else None, _secant_root(p[1], p[0])) if r is not None]
+        return roots, (abs(roots[0] - roots[1]) if len(roots) == 2 else None)
+    if key == "rho":
+        s = _slope(p[0][2], key)
+        return [p[0][0] - p[0][1] / (s if math.isfinite(s) and s > 0 else 1.0)], None
+    return [], None
+
+
+def _predict(tests, L, H):
+    """Predicted γ_opt as (r, uncertainty e) in log γ, (−∞, None) when every root lies at or
+    below L, or (None, None) without a prediction.
+
+    γ_opt is where the first condition fails as γ decreases, so r is the highest root,
+    inside (L, H), over the conditions (``_condition_roots``) that may still bind: a
+    condition that held at the highest failed test holds at every larger γ, so its boundary
+    lies below the bracket and it is left out.  e defaults to a tenth of the step from the
+    latest test."""
+    top = max((t for t in tests if not t.ok), key=lambda t: t.gamma, default=None)
+    held = {k for k, m in top.margins.items() if m > 0} if top is not None else set()
+    best, below = None, False
+    x_last = math.log(tests[-1].gamma)
+    for key, p in _condition_points(tests).items():
+        if key in held:
+            continue
+        roots, e = _condition_roots(key, p)
+        inside = [r for r in roots if L < r < H]
+        below = below or any(r <= L for r in roots)
+        if not inside:
+            continue
+        r = inside[0]
+        e = e if e is not None and len(inside) == len(roots) else 0.1 * abs(r - x_last)
+        if best is None or r > best[0]:
+            best = (r, e)
+    if best is None:
+        return (-math.inf, None) if below else (None, None)
+    return best
+
+
+def _place_test(r, e, L, H, tol_t):
+    """Where to test next (log γ) given the predicted root r in (L, H) with uncertainty e.
+
+    With the offset s = min(_PUSH·tol, 2 max(e, tol/20)): if a test _CLOSE·tol
+    inside an end lies beyond r ± s, test there (the expected outcome closes the
+    bracket); otherwise test _PUSH·tol beyond r toward the farther end (the
+    expected outcome leaves r close to the new end, and the next such test closes
+    the bracket).  Always at least min(tol, width)/4 inside (L, H)."""
+    s = min(_PUSH * tol_t, 2.0 * max(e, tol_t / 20))
+    x_hi, x_lo = H - _CLOSE * tol_t, L + _CLOSE * tol_t
+    slack_hi = (r - s) - x_hi if x_hi > L else -math.inf  # test at x_hi expected to fail
+    slack_lo = x_lo - (r + s) if x_lo < H else -math.inf  # test at x_lo expected to pass
+    if max(slack_hi, slack_lo) >= 0:
+        x = x_hi if slack_hi >= slack_lo else x_lo
+    else:
+        x = r + (_PUSH * tol_t if H - r > r - L else -_PUSH * tol_t)
+    d = min(tol_t, H - L) / 4
+    return min(max(x, L + d), H - d)
+
+
+def _next_log_gamma(tests, lo, lo_tested, hi, tol_t, history):
+    """Next test point in log γ inside the bracket (lo, hi) (``_predict``, ``_place_test``).
+
+    ``history`` holds the earlier predictions (None for a bisection step)."""
+    L, H = math.log(lo), math.log(hi)
+    r, e = _predict(tests, L, H)
+    if r is None or r == -math.inf:
+        history.append(None)
+        if r == -math.inf and not lo_tested:
+            return L + min(_CLOSE * tol_t, (H - L) / 4)
+        return 0.5 * (L + H)
+    prev = [h for h in history if h is not None][-2:]
+    history.append(r)
+    if len(prev) == 2 and abs(r - prev[1]) > 0.5 * abs(prev[1] - prev[0]) and H - L > 64 * tol_t:
+        return 0.5 * (L + H)
+    return _place_test(r, e, L, H, tol_t)
+
+
+# --------------------------------------------------------------- searches
+def _upper_bracket(test, lb, start, gamma_max, tol_t):
+    """Upward search from ``start`` until a test passes; returns (lo, passing test, tests).
+
+    After a failed test at γ the next one is at exp(r + max(2e, _UP_PUSH)) for the predicted
+    root r (``_predict`` above log γ), clipped to [γ (1 + 4 rtol), GROWTH γ]; GROWTH γ without a
+    prediction."""
+    if gamma_max is not None and lb >= gamma_max:
+        raise GammaSearchFailed(f"gamma_max = {gamma_max:.6g} is not above the lower bound {lb:.6g} of gamma_opt",
+                                (lb, float("inf")))
+    lo, g, tests = lb, start if gamma_max is None else min(start, gamma_max), []
+    limit = start * SEARCH_SPAN if gamma_max is None else gamma_max
+    while True:
+        t = test(g)
+        tests.append(t)
+        if t.ok:
+            return lo, t, tests
+        lo = max(lo, g)
+        if g >= limit:
+            raise GammaSearchFailed(f"no admissible gamma up to {g:.6g} (last test: {t.reason})",
+                                    (lo, float("inf")))
+        x, step = math.log(g), math.log(GROWTH)
+        r, e = _predict(tests, x, x + step)
+        if r is not None and r != -math.inf:
+            step = min(max(r - x + max(2 * e, _UP_PUSH), 4 * tol_t), step)
+        g = min(math.exp(x + step), limit)
+
+
+def _lower_bracket(test, hi_test, tests):
+    """Without a positive lower bound, shrink γ by GROWTH until a test fails (floor: 1e-12 of
+    the start); returns (lo, smallest passing test)."""
+    g, floor = hi_test.gamma, hi_test.gamma * 1e-12
+    while g > floor:
+        g /= GROWTH
+        t = test(g)
+        tests.append(t)
+        if not t.ok:
+            return g, hi_test
+        hi_test = t
+    return floor, hi_test
+
+
+def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | None, rtol: float):
+    """Smallest admissible γ: returns (test at γ_opt, (lo, hi), tests) with hi/lo − 1 ≤ rtol.
+
+    Parameters
+    ----------
+    test : callable
+        ``test(γ)`` returns an object with ``gamma``, ``ok``, ``reason``, and dicts
+        ``margins`` and ``slopes`` (d margin / d log γ) keyed by condition.
+    lb : float
+        A lower bound of γ_opt (0 if none is known); it is tested only when the
+        predictions fall below it.
+    start : float
+        First γ of the upward search.
+    gamma_max : float or None
+        Upper end of the search (default: SEARCH_SPAN times ``start``).
+    rtol : float
+        Relative width of the final bracket.
+
+    Returns
+    -------
+    tuple
+        (the passing test at hi, (lo, hi), every test in order).  lo is ``lb``
+        or the largest γ that failed, hi the smallest that passed.
+
+    Raises
+    ------
+    GammaSearchFailed
+        No test passed up to ``gamma_max`` (or SEARCH_SPAN · start).
+
+    Examples
+    --------
+    A single condition with the margin 1/λ, λ = 1/(γ − 2) + 3 (a pole at γ = 2):
+
+    >>> import math
+    >>> from types import SimpleNamespace
+    >>> def test(g):
+    ...     m = (g - 2) / (1 + 3 * (g - 2))
+    ...     return SimpleNamespace(gamma=g, ok=m > 0, reason="", margins={"X": m},
+    ...                            slopes={"X": g / (1 + 3 * (g - 2)) ** 2})
+    >>> opt, (lo, hi), tests = gamma_iteration(test, 1.0, 3.0, None, 1e-9)
+    >>> lo < 2 < hi, hi / lo - 1 <= 1e-9, len(tests) <= 5
+    (True, True, True)
+    """
+    tol_t = math.log1p(rtol)
+    lo, hi_t, tests = _upper_bracket(test, lb, start, gamma_max, tol_t)
+    if lo <= 0.0:
+        lo, hi_t = _lower_bracket(test, hi_t, tests)
+    lo_tested = any(not t.ok and t.gamma == lo for t in tests)
+    history: list = []
+    while math.log(hi_t.gamma / lo) > tol_t:
+        t = test(float(math.exp(_next_log_gamma(tests, lo, lo_tested, hi_t.gamma, tol_t, history))))
+        tests.append(t)
+        if t.ok:
+            hi_t = t
+        else:
+            lo, lo_tested = t.gamma, True
+    return hi_t, (float(lo), float(hi_t.gamma)), tests
