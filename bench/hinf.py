@@ -48,6 +48,7 @@ sys.path.insert(0, str(ROOT))
 
 import slycot  # noqa: E402
 
+import synth.gamma_iteration as gi  # noqa: E402
 import synth.hinf_riccati as hr  # noqa: E402
 from synth.augw import augw  # noqa: E402
 from tests.synth.test_hinf_riccati import _sb10fd_bisection_gamma  # noqa: E402
@@ -79,6 +80,16 @@ def problems():
     return out
 
 
+def _first_admissible(tests):
+    """The first γ our search knew to be admissible: a passing test, or an upper bound proved by
+    a failed test's margin (synth.gamma_iteration._proved_bounds)."""
+    for t in tests:
+        upper = gi._proved_bounds(t, hr.MIN_SLOPES)[1]
+        if upper < float("inf"):
+            return upper
+    raise RuntimeError("no admissible gamma among the tests")
+
+
 def _arrays(P):
     return tuple(np.asarray(M, dtype=float) for M in (P.A, P.B, P.C, P.D))
 
@@ -90,9 +101,9 @@ def main():
         A, B, C, D = _arrays(P)
         nz = hr._normalize_d12_d21(*plant, nmeas, ncon, name)
         lb, start, _ = hr._gamma_lower_bound(nz)
-        first_feasible = next(t for t in hr._gamma_iteration(nz, lb, start, None, RTOL)[2] if t.ok)
+        first_feasible = _first_admissible(hr._gamma_iteration(nz, lb, start, None, RTOL)[2])
         K, g_design, g_ours, _, diag = hr._solve(plant, nmeas, ncon, RTOL, 1.01, None, name)
-        g0, gtol = first_feasible.gamma, RTOL * g_ours
+        g0, gtol = first_feasible, RTOL * g_ours
 
         def ours_core():
             return hr._solve(plant, nmeas, ncon, RTOL, 1.01, None, name)

@@ -45,6 +45,7 @@ GROWTH = 4.0  # largest factor between consecutive tests of the upward and downw
 SEARCH_SPAN = 1e12  # give up after γ grew by this factor beyond the start
 _PUSH = 0.45  # endgame: a test is placed this fraction of the tolerance beyond the predicted root
 _CLOSE = 0.95  # endgame: a test this fraction of the tolerance inside a bracket end closes the bracket
+_NEWTON_REACH = 0.25  # a single point predicts by Newton's step when that step is at most this (log γ)
 _UP_PUSH = 0.05  # upward search: a test is placed this far (in log γ) beyond the prediction, at least
 
 
@@ -137,15 +138,17 @@ def _condition_roots(key, p):
             return [r0], (abs(r0 - r1) if r1 is not None else None)
         roots = [r for r in (_mobius_root(p) if len(p) == 3 else None, _secant_root(p[1], p[0])) if r is not None]
         return roots, (abs(roots[0] - roots[1]) if len(roots) == 2 else None)
+    s = _slope(p[0][2], key)
     if key == "rho":
-        s = _slope(p[0][2], key)
         return [p[0][0] - p[0][1] / (s if math.isfinite(s) and s > 0 else 1.0)], None
+    if s > 0 and abs(p[0][1] / s) <= _NEWTON_REACH:
+        return [p[0][0] - p[0][1] / s], None
     return [], None
 
 
 def _predict(tests, L, H):
-    """Predicted γ_opt as (r, uncertainty e) in log γ, (−∞, None) when every root lies at or
-    below L, or (None, None) without a prediction.
+    """Predicted γ_opt as (r, uncertainty e, condition, its points) in log γ, r = −∞ when every
+    root lies at or below L, or r = None without a prediction.
 
     γ_opt is where the first condition fails as γ decreases, so r is the highest root,
     inside (L, H), over the conditions (``_condition_roots``) that may still bind: a
@@ -167,9 +170,9 @@ def _predict(tests, L, H):
         r = inside[0]
         e = e if e is not None and len(inside) == len(roots) else 0.1 * abs(r - x_last)
         if best is None or r > best[0]:
-            best = (r, e)
+            best = (r, e, key, p)
     if best is None:
-        return (-math.inf, None) if below else (None, None)
+        return (-math.inf, None, None, None) if below else (None, None, None, None)
     return best
 
 
@@ -193,12 +196,16 @@ def _place_test(r, e, L, H, tol_t):
     return min(max(x, L + d), H - d)
 
 
-def _next_log_gamma(tests, lo, lo_tested, hi, tol_t, history):
+def _next_log_gamma(tests, lo, lo_tested, hi, tol_t, history, min_slopes):
     """Next test point in log γ inside the bracket (lo, hi) (``_predict``, ``_place_test``).
 
-    ``history`` holds the earlier predictions (None for a bisection step)."""
+    ``history`` holds the earlier predictions (None for a bisection step).  When the root is
+    predicted from a condition with a minimum slope (``min_slopes``) to within 0.45 tol/ŝ, ŝ
+    the slope estimated from its latest points, the test is placed at the prediction: its
+    margin is then below 0.45 tol in magnitude, and the bound it implies (``_proved_bounds``)
+    closes the bracket whether it passes or fails."""
     L, H = math.log(lo), math.log(hi)
-    r, e = _predict(tests, L, H)
+    r, e, key, pts = _predict(tests, L, H)
     if r is None or r == -math.inf:
         history.append(None)
         if r == -math.inf and not lo_tested:
@@ -208,59 +215,104 @@ def _next_log_gamma(tests, lo, lo_tested, hi, tol_t, history):
     history.append(r)
     if len(prev) == 2 and abs(r - prev[1]) > 0.5 * abs(prev[1] - prev[0]) and H - L > 64 * tol_t:
         return 0.5 * (L + H)
+    if key in min_slopes:
+        s = _slope(pts[0][2], key)
+        if not math.isfinite(s) and len(pts) >= 2 and pts[0][0] != pts[1][0]:
+            s = (pts[0][1] - pts[1][1]) / (pts[0][0] - pts[1][0])
+        s = max(s if math.isfinite(s) else 0.0, min_slopes[key])
+        if e * s < _PUSH * tol_t:
+            d = min(tol_t, H - L) / 4
+            return min(max(r, L + d), H - d)
     return _place_test(r, e, L, H, tol_t)
 
 
+def _proved_bounds(t, min_slopes):
+    """(lower, upper) bounds of γ_opt proved by one test.
+
+    A failed test proves γ_opt ≥ its γ, a passing one γ_opt ≤ its γ.  A condition whose
+    margin m grows at least with slope σ in log γ (``min_slopes``) adds: after a pass, it
+    is violated below log γ − m/σ, so γ_opt ≥ γ exp(−m/σ); after a test that failed on that
+    condition alone, it holds above log γ − m/σ (and the others, holding at γ, hold above
+    it), so every γ above γ exp(−m/σ) is admissible.  Both are widened by a relative 1e-9
+    of m and 1e-12 for round-off."""
+    lower, upper = (0.0, t.gamma) if t.ok else (t.gamma, math.inf)
+    for key, sigma in min_slopes.items():
+        m = t.margins.get(key, math.nan)
+        if not math.isfinite(m):
+            continue
+        if t.ok and m > 0:
+            lower = max(lower, t.gamma * math.exp(-(m / sigma) * (1 + 1e-9) - 1e-12))
+        elif not t.ok and m < 0 and t.failed == key:
+            upper = min(upper, t.gamma * math.exp(-(m / sigma) * (1 + 1e-9) + 1e-12))
+    return lower, upper
+
+
+class _Bracket:
+    """The tests so far and the bracket [lo, hi] they prove (``_proved_bounds``)."""
+
+    def __init__(self, test, lb, min_slopes):
+        self.test, self.min_slopes = test, min_slopes
+        self.tests: list = []
+        self.lo, self.hi, self.lo_tested = lb, math.inf, False
+
+    def run(self, gamma):
+        """Test γ and narrow the bracket; returns the test."""
+        t = self.test(gamma)
+        self.tests.append(t)
+        lower, upper = _proved_bounds(t, self.min_slopes)
+        if lower > self.lo:
+            self.lo, self.lo_tested = lower, True
+        self.hi = min(self.hi, upper)
+        return t
+
+
 # --------------------------------------------------------------- searches
-def _upper_bracket(test, lb, start, gamma_max, tol_t):
-    """Upward search from ``start`` until a test passes; returns (lo, passing test, tests).
+def _upper_bracket(br, start, gamma_max, tol_t):
+    """Upward search from ``start`` until an admissible γ is known (a test passes, or one
+    proves admissibility above it).
 
     After a failed test at γ the next one is at exp(r + max(2e, _UP_PUSH)) for the predicted
     root r (``_predict`` above log γ), clipped to [γ (1 + 4 rtol), GROWTH γ]; GROWTH γ without a
     prediction."""
-    if gamma_max is not None and lb >= gamma_max:
-        raise GammaSearchFailed(f"gamma_max = {gamma_max:.6g} is not above the lower bound {lb:.6g} of gamma_opt",
-                                (lb, float("inf")))
-    lo, g, tests = lb, start if gamma_max is None else min(start, gamma_max), []
+    if gamma_max is not None and br.lo >= gamma_max:
+        raise GammaSearchFailed(f"no admissible gamma up to {gamma_max:.6g}: gamma_max is not above the lower "
+                                f"bound {br.lo:.6g} of gamma_opt", (br.lo, math.inf))
+    g = start if gamma_max is None else min(start, gamma_max)
     limit = start * SEARCH_SPAN if gamma_max is None else gamma_max
     while True:
-        t = test(g)
-        tests.append(t)
-        if t.ok:
-            return lo, t, tests
-        lo = max(lo, g)
+        t = br.run(g)
+        if br.hi <= limit:
+            return
         if g >= limit:
-            raise GammaSearchFailed(f"no admissible gamma up to {g:.6g} (last test: {t.reason})",
-                                    (lo, float("inf")))
+            raise GammaSearchFailed(f"no admissible gamma up to {g:.6g} (last test: {t.reason})", (br.lo, br.hi))
         x, step = math.log(g), math.log(GROWTH)
-        r, e = _predict(tests, x, x + step)
+        r, e, _, _ = _predict(br.tests, x, x + step)
         if r is not None and r != -math.inf:
             step = min(max(r - x + max(2 * e, _UP_PUSH), 4 * tol_t), step)
         g = min(math.exp(x + step), limit)
 
 
-def _lower_bracket(test, hi_test, tests):
-    """Without a positive lower bound, shrink γ by GROWTH until a test fails (floor: 1e-12 of
-    the start); returns (lo, smallest passing test)."""
-    g, floor = hi_test.gamma, hi_test.gamma * 1e-12
+def _lower_bracket(br):
+    """Without a positive lower bound, shrink γ by GROWTH from hi until a test fails (floor:
+    1e-12 of hi)."""
+    g, floor = br.hi, br.hi * 1e-12
     while g > floor:
         g /= GROWTH
-        t = test(g)
-        tests.append(t)
-        if not t.ok:
-            return g, hi_test
-        hi_test = t
-    return floor, hi_test
+        if not br.run(g).ok:
+            return
+    br.lo = floor
 
 
-def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | None, rtol: float):
-    """Smallest admissible γ: returns (test at γ_opt, (lo, hi), tests) with hi/lo − 1 ≤ rtol.
+def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | None, rtol: float,
+                    min_slopes: dict | None = None):
+    """Smallest admissible γ: returns (test at γ_opt or None, (lo, hi), tests) with hi/lo − 1 ≤ rtol.
 
     Parameters
     ----------
     test : callable
-        ``test(γ)`` returns an object with ``gamma``, ``ok``, ``reason``, and dicts
-        ``margins`` and ``slopes`` (d margin / d log γ) keyed by condition.
+        ``test(γ)`` returns an object with ``gamma``, ``ok``, ``failed`` (the
+        condition that failed), ``reason``, and dicts ``margins`` and ``slopes``
+        (d margin / d log γ) keyed by condition.
     lb : float
         A lower bound of γ_opt (0 if none is known); it is tested only when the
         predictions fall below it.
@@ -270,43 +322,44 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
         Upper end of the search (default: SEARCH_SPAN times ``start``).
     rtol : float
         Relative width of the final bracket.
+    min_slopes : dict, optional
+        For conditions whose margin is known to grow at least with this slope in
+        log γ: tests then also prove bounds away from their γ (``_proved_bounds``).
 
     Returns
     -------
     tuple
-        (the passing test at hi, (lo, hi), every test in order).  lo is ``lb``
-        or the largest γ that failed, hi the smallest that passed.
+        (the passing test at hi, or None when hi is proved admissible by a failed
+        test's margin; (lo, hi); every test in order).  lo is ``lb``, the largest
+        γ that failed or the largest proved lower bound, hi the smallest
+        admissible γ tested or proved.
 
     Raises
     ------
     GammaSearchFailed
-        No test passed up to ``gamma_max`` (or SEARCH_SPAN · start).
+        No admissible γ up to ``gamma_max`` (or SEARCH_SPAN · start).
 
     Examples
     --------
     A single condition with the margin 1/λ, λ = 1/(γ − 2) + 3 (a pole at γ = 2):
 
-    >>> import math
     >>> from types import SimpleNamespace
     >>> def test(g):
     ...     m = (g - 2) / (1 + 3 * (g - 2))
-    ...     return SimpleNamespace(gamma=g, ok=m > 0, reason="", margins={"X": m},
-    ...                            slopes={"X": g / (1 + 3 * (g - 2)) ** 2})
+    ...     return SimpleNamespace(gamma=g, ok=m > 0, failed="" if m > 0 else "X", reason="",
+    ...                            margins={"X": m}, slopes={"X": g / (1 + 3 * (g - 2)) ** 2})
     >>> opt, (lo, hi), tests = gamma_iteration(test, 1.0, 3.0, None, 1e-9)
-    >>> lo < 2 < hi, hi / lo - 1 <= 1e-9, len(tests) <= 5
-    (True, True, True)
+    >>> lo < 2 < hi, hi / lo - 1 <= 1e-9, opt.gamma == hi, len(tests) <= 5
+    (True, True, True, True)
     """
     tol_t = math.log1p(rtol)
-    lo, hi_t, tests = _upper_bracket(test, lb, start, gamma_max, tol_t)
-    if lo <= 0.0:
-        lo, hi_t = _lower_bracket(test, hi_t, tests)
-    lo_tested = any(not t.ok and t.gamma == lo for t in tests)
+    min_slopes = min_slopes or {}
+    br = _Bracket(test, lb, min_slopes)
+    _upper_bracket(br, start, gamma_max, tol_t)
+    if br.lo <= 0.0:
+        _lower_bracket(br)
     history: list = []
-    while math.log(hi_t.gamma / lo) > tol_t:
-        t = test(float(math.exp(_next_log_gamma(tests, lo, lo_tested, hi_t.gamma, tol_t, history))))
-        tests.append(t)
-        if t.ok:
-            hi_t = t
-        else:
-            lo, lo_tested = t.gamma, True
-    return hi_t, (float(lo), float(hi_t.gamma)), tests
+    while math.log(br.hi / br.lo) > tol_t:
+        br.run(float(math.exp(_next_log_gamma(br.tests, br.lo, br.lo_tested, br.hi, tol_t, history, min_slopes))))
+    opt = next((t for t in reversed(br.tests) if t.ok and t.gamma == br.hi), None)
+    return opt, (float(br.lo), float(br.hi)), br.tests

@@ -96,6 +96,9 @@ _EPS = np.finfo(float).eps
 _SQRT_EPS = float(np.sqrt(_EPS))
 _NORM_RTOL = 1e-9  # relative tolerance of the verifying hinfnorm
 _VERIFY_TOL = 100 * _NORM_RTOL + np.sqrt(_EPS)  # ‖T_zw‖∞ ≤ γ(1 + tol): hinfnorm's error + round-off
+#: d margin / d log γ ≥ 1 for the ρ(XY) < γ² margin log γ − ½ log ρ(XY): X and Y are nonincreasing
+#: in γ (and ⪰ 0), so ρ(XY) is nonincreasing (``synth.gamma_iteration._proved_bounds``).
+MIN_SLOPES = {"rho": 1.0}
 _FINITE = 10.0  # X ⪰ 0 test: the largest eigenvalue of X must be resolved to 1/_FINITE (``_psd_test``)
 
 # Direct LAPACK (f2py) calls: the γ-tests run on small matrices, where the per-call checks and
@@ -662,7 +665,7 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
 def _gamma_iteration(nz: _Normalized, lb, start, gamma_max, rtol):
     """Step 4 (:func:`synth.gamma_iteration.gamma_iteration` on ``_admissible``): returns
     (test at γ_opt, bracket, tests) with hi/lo − 1 ≤ rtol."""
-    return gamma_iteration(lambda g: _admissible(nz, g), lb, start, gamma_max, rtol)
+    return gamma_iteration(lambda g: _admissible(nz, g), lb, start, gamma_max, rtol, min_slopes=MIN_SLOPES)
 
 
 # ------------------------------------------------- step 5: central controller
@@ -764,9 +767,9 @@ def _solve(plant, nmeas, ncon, gamma_rtol, gamma_backoff, gamma_max, name):
     nz = _normalize_d12_d21(*plant, nmeas, ncon, name)
     lb, start, d11 = _gamma_lower_bound(nz)
     opt, bracket, tests = _gamma_iteration(nz, lb, start, gamma_max, gamma_rtol)
-    gamma_opt = opt.gamma
+    gamma_opt = bracket[1]
     gamma = gamma_backoff * gamma_opt
-    t = opt if gamma_backoff == 1.0 else _admissible(nz, gamma)
+    t = opt if gamma_backoff == 1.0 and opt is not None else _admissible(nz, gamma)
     if not t.ok:
         raise NumericalError(f"gamma = {gamma:.9g} (backoff {gamma_backoff} x gamma_opt) failed the "
                              f"admissibility test: {t.reason}")

@@ -311,9 +311,9 @@ def test_stiff_x_limited_problem_gamma_opt_is_not_below_the_infimum():
     plant = hr._plant_arrays(gp.P, p, p, "x")
     nz = hr._normalize_d12_d21(*plant, p, p, "x")
     lb, start, _ = hr._gamma_lower_bound(nz)
-    opt = hr._gamma_iteration(nz, lb, start, None, 1e-6)[0]
-    assert opt.gamma >= 189.2
-    assert opt.gamma <= 1.1 * 189.3  # conservative, not useless
+    gamma_opt = hr._gamma_iteration(nz, lb, start, None, 1e-6)[1][1]
+    assert gamma_opt >= 189.2
+    assert gamma_opt <= 1.1 * 189.3  # conservative, not useless
 
 
 def test_balance_states_is_exact_and_reduces_the_hamiltonian_norm():
@@ -367,11 +367,13 @@ def test_unstabilizable_plant_reports_the_finding():
 def test_gamma_max_below_optimum_is_infeasible_with_bracket():
     # gamma_opt = 9.508; 8.0 is above the H2 lower bound sqrt(rho(X2 Y2)) = 7.311, so the search
     # tests up to gamma_max; 5.0 is below that bound, which decides without a test.
+    # The failed test at 8 proves (through its rho margin, slope >= 1) an admissible gamma above
+    # gamma_opt, reported as the upper end of the bracket.
     with pytest.raises(InfeasibleError, match="no admissible gamma up to 8") as exc:
         hinfsyn(sgc97_plant(), 1, 1, gamma_max=8.0)
     lo, hi = exc.value.gamma_bracket
-    assert lo == pytest.approx(8.0) and hi == np.inf
-    with pytest.raises(InfeasibleError, match="not above the lower bound 7.311") as exc:
+    assert lo == pytest.approx(8.0) and 9.5081 < hi < np.inf
+    with pytest.raises(InfeasibleError, match="no admissible gamma up to 5: gamma_max is not above the lower bound 7.311") as exc:
         hinfsyn(sgc97_plant(), 1, 1, gamma_max=5.0)
     lo, hi = exc.value.gamma_bracket
     assert lo == pytest.approx(h2_gamma_bound(sgc97_plant(), 1, 1), rel=1e-9) and hi == np.inf
