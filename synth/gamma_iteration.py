@@ -341,16 +341,19 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
 
     Examples
     --------
-    A single condition with the margin 1/λ, λ = 1/(γ − 2) + 3 (a pole at γ = 2):
+    A single condition with the margin 1/λ, λ = 1/(γ − 2) + 3 sign(γ − 2) (an eigenvalue
+    through +∞ at γ = 2):
 
     >>> from types import SimpleNamespace
     >>> def test(g):
-    ...     m = (g - 2) / (1 + 3 * (g - 2))
-    ...     return SimpleNamespace(gamma=g, ok=m > 0, failed="" if m > 0 else "X", reason="",
-    ...                            margins={"X": m}, slopes={"X": g / (1 + 3 * (g - 2)) ** 2})
+    ...     m = (g - 2) / (1 + 3 * abs(g - 2))
+    ...     return SimpleNamespace(gamma=g, ok=g > 2, failed="" if g > 2 else "X", reason="",
+    ...                            margins={"X": m}, slopes={"X": g / (1 + 3 * abs(g - 2)) ** 2})
     >>> opt, (lo, hi), tests = gamma_iteration(test, 1.0, 3.0, None, 1e-9)
-    >>> lo < 2 < hi, hi / lo - 1 <= 1e-9, opt.gamma == hi, len(tests) <= 5
-    (True, True, True, True)
+    >>> lo < 2 < hi, hi / lo - 1 <= 1e-9, opt.gamma == hi
+    (True, True, True)
+    >>> len(tests)  # bisection of [1, 3] would take 30
+    9
     """
     tol_t = math.log1p(rtol)
     min_slopes = min_slopes or {}

@@ -327,36 +327,30 @@ def _d11_bound(D11, ncon, nmeas) -> float:
 
 
 def _parrott_bound(nz: _Normalized):
-    """Parrott lower bound on γ_opt at ω = 0 and the pole magnitudes of A.
+    """Parrott lower bound on γ_opt at ω = 0.
 
     At each ω, min_Q σ̄(P11 + P12 Q P21) = max(σ̄(U⊥ᴴ P11), σ̄(P11 V⊥)) with U⊥ an
     orthonormal basis of range(P12)⊥ and V⊥ of ker P21 (Parrott's theorem, ZDG
-    Lemma 2.22).  Frequencies closer than √ε max(1, |λ|) to an eigenvalue λ of A
-    (a jω-axis pole) are skipped.  Returns (bound, max σ̄(P11)) — the latter
-    seeds the upper search when the bound is 0 (and is only computed then).
-    """
+    Lemma 2.22); it bounds ‖T_zw‖∞ from below for every controller.  Evaluated at ω = 0
+    only (real arithmetic): on the benchmark and random problems the pole frequencies of A
+    raised the bound in a few cases but saved fewer γ-tests than they cost.  Returns (bound,
+    σ̄(P11(0))) — the latter seeds the upper search when the bound is 0 (only computed then);
+    (0, 0) when A is singular to working precision (a pole at s = 0)."""
     n, m1, m2, p1, p2 = nz.sizes
-    wr, wi, *_, info = _geev(nz.A, compute_vl=0, compute_vr=0)
-    lam = wr + 1j * wi if info == 0 else np.linalg.eigvals(nz.A)
-    w = np.concatenate(([0.0], np.abs(lam)))
-    far = np.abs(1j * w[:, None] - lam).min(axis=1) > np.sqrt(_EPS) * max(1.0, float(np.abs(lam).max()))
-    w = w[far]
-    if w.size == 0:
+    lu, piv, AiB, info = _gesv(nz.A, nz.B)
+    if info != 0 or not math.isfinite(AiB.sum()) or _gecon(lu, _lange("1", nz.A))[0] <= n * _EPS:
         return 0.0, 0.0
-    Pj = nz.C @ np.linalg.solve((1j * w)[:, None, None] * np.eye(n) - nz.A, nz.B)  # C (jωI − A)⁻¹ B
-    Pj[:, :p1, :m1] += nz.D11
-    Pj[:, range(p1 - m2, p1), range(m1, m1 + m2)] += 1.0  # D12 = [0; I]
-    Pj[:, range(p1, p1 + p2), range(m1 - p2, m1)] += 1.0  # D21 = [0 I]
-    P11, P12, P21 = Pj[:, :p1, :m1], Pj[:, :p1, m1:], Pj[:, p1:, :m1]
+    P0 = -(nz.C @ AiB)  # P(0) = D − C A⁻¹ B
+    P0[:p1, :m1] += nz.D11
+    P0[range(p1 - m2, p1), range(m1, m1 + m2)] += 1.0  # D12 = [0; I]
+    P0[range(p1, p1 + p2), range(m1 - p2, m1)] += 1.0  # D21 = [0 I]
+    P11 = P0[:p1, :m1]
     parrott = 0.0
-    if p1 > m2:  # U⊥ᴴ P11 with U⊥ the last p1 − m2 left singular vectors of P12
-        U = np.linalg.svd(P12)[0][:, :, m2:]
-        parrott = max(parrott, float(np.linalg.svd(U.conj().transpose(0, 2, 1) @ P11, compute_uv=False)[:, 0].max()))
-    if m1 > p2:  # P11 V⊥ with V⊥ the last m1 − p2 right singular vectors of P21
-        Vh = np.linalg.svd(P21)[2][:, p2:, :]
-        parrott = max(parrott, float(np.linalg.svd(P11 @ Vh.conj().transpose(0, 2, 1), compute_uv=False)[:, 0].max()))
-    p11 = float(np.linalg.svd(P11, compute_uv=False)[:, 0].max()) if parrott == 0 else 0.0
-    return parrott, p11
+    if p1 > m2:  # U⊥ᵀ P11, U⊥ the last p1 − m2 left singular vectors of P12
+        parrott = _sigma_max(_svd(P0[:p1, m1:])[0][:, m2:].T @ P11)
+    if m1 > p2:  # P11 V⊥, V⊥ the last m1 − p2 right singular vectors of P21
+        parrott = max(parrott, _sigma_max(P11 @ _svd(P0[p1:, :m1])[2][p2:].T))
+    return parrott, (_sigma_max(P11) if parrott == 0 else 0.0)
 
 
 def _h2_bound(nz: _Normalized) -> float:

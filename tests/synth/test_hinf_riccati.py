@@ -18,6 +18,7 @@ Oracles (DESIGN.md "Public test oracles"):
   the admissibility test, to 1e-9 relative (``_sb10fd_bisection_gamma``).
 """
 
+import dataclasses
 import doctest
 import json
 import time
@@ -511,7 +512,61 @@ def test_gamma_opt_against_sb10fd_bisection_1e6(case):
     # Measured agreement with our gamma_opt (rtol 1e-9): <= 3e-9 on all of these but the thesis
     # problem, 1.6e-7 there (the oracle's central controller is numerically destabilizing just above
     # the X-limited optimum; its 0.74998359 lies above the 40-digit infimum 0.74998346).
+    # On the rho(XY)-limited cases the bracket ends proved by the rho margin (slope >= 1) are checked
+    # against the oracle to its own resolution: measured |dg|/g <= 8e-10.
     P, nm, nc = _oracle_plant(case)
     d = hinfsyn(P, nm, nc, gamma_rtol=1e-9)
     g_fd = _sb10fd_bisection_gamma(P, nm, nc)
     assert abs(d.gamma_min - g_fd) / g_fd <= 1e-6
+    if case in RHO_LIMITED:
+        lo, hi = d.diagnostics["bracket"]
+        assert lo <= g_fd * (1 + 2e-9) and hi >= g_fd * (1 - 2e-9)
+
+
+RHO_LIMITED = ("sgc97", "sb10fd", "random1", "random3", "random4")
+
+
+@pytest.mark.parametrize("case,gammas,h", [("sgc97", (8.7, 9.6, 14.0), 1e-4), ("sb10fd", (10.19, 10.5, 20.0), 1e-5),
+                                           ("thesis", (0.76, 0.9, 1.2), 1e-4), ("random3", (0.45, 0.5, 1.1), 1e-4)])
+def test_margin_slopes_match_finite_differences(case, gammas, h):
+    # The slopes (Lyapunov solves in the Schur basis of the Hamiltonians, perturbation of rho(XY))
+    # against Richardson-extrapolated central differences of the margins themselves, steps h and
+    # h/2 in log gamma.  Truncation error O((h/d)^4), d the distance (in log gamma) to the nearest
+    # singularity of a margin: d = 1e-3 for SB10FD at 10.19, just above its Parrott bound where
+    # the Y margin bends sharply, hence h = 1e-5 there; d >= 1.3e-2 elsewhere (the thesis at 0.76
+    # lies 1.3 % above gamma_X).  Round-off: margin errors ~ 1e-12 over h.  Both <= 1e-7 relative.
+    P, nm, nc = _oracle_plant(case)
+    nz = hr._normalize_d12_d21(*hr._plant_arrays(P, nm, nc, "x"), nm, nc, "x")
+    checked = 0
+    for g in gammas:
+        t = hr._admissible(nz, g)
+        for key, m in t.margins.items():
+            if not np.isfinite(m):
+                continue
+            fd = []
+            for step in (h, h / 2):
+                up, down = hr._admissible(nz, g * np.exp(step)), hr._admissible(nz, g * np.exp(-step))
+                fd.append((up.margins[key] - down.margins[key]) / (2 * step))
+            assert t.slopes[key] == pytest.approx((4 * fd[1] - fd[0]) / 3, rel=1e-6, abs=1e-9), (case, g, key)
+            checked += 1
+    assert checked >= len(gammas)
+
+
+def test_zero_riccati_solutions_are_recognized():
+    # Thesis problem (D11 = 0) and S&P 2.11 (biproper W_S: D11 != 0): D21 is square and A - B1 C2
+    # Hurwitz, so Y = 0 for every gamma (disturbance feedforward).  The general Riccati path gives
+    # Y at round-off level, and the gamma-iteration without the shortcut the same gamma_opt.
+    G, W_S = sp211()
+    for P in (thesis_plant().P, augw(G, W_S=W_S, W_KS=1).P):
+        nz = hr._normalize_d12_d21(*hr._plant_arrays(P, 1, 1, "x"), 1, 1, "x")
+        assert nz.zero_y and not nz.zero_x
+        general = dataclasses.replace(nz, zero_y=False)
+        lb, start, _ = hr._gamma_lower_bound(nz)
+        fast = hr._gamma_iteration(nz, lb, start, None, 1e-9)
+        slow = hr._gamma_iteration(general, lb, start, None, 1e-9)
+        assert fast[1] == pytest.approx(slow[1], rel=1e-12)
+        Y = hr._admissible(general, 1.1 * fast[1][1]).Y
+        assert np.abs(Y).max() <= 1e-12 * (1 + np.abs(nz.B1).max() ** 2)
+    # SGC97: D21 square but D12 is not, and Y is not identically 0 there (A - B1 C2 is unstable).
+    nz = hr._normalize_d12_d21(*hr._plant_arrays(sgc97_plant(), 1, 1, "x"), 1, 1, "x")
+    assert not nz.zero_x and not nz.zero_y

@@ -1,0 +1,131 @@
+"""Tests of synth.gamma_iteration: the γ search on synthetic tests with known optima.
+
+The synthetic tests mimic the margins of synth.hinf_riccati: an eigenvalue of X passing
+through infinity (margin 1/λ with λ = κ/(t − t*) + δ, t = log γ) and a ρ(XY)-like margin
+whose slope in log γ is at least 1.  Their optima are known exactly, so every bracket the
+search returns can be checked to contain it.
+"""
+
+import doctest
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import synth.gamma_iteration as gi
+from synth.gamma_iteration import GammaSearchFailed, gamma_iteration
+
+
+def test_doctests():
+    assert doctest.testmod(gi, raise_on_error=True).attempted > 0
+
+
+def pole_test(g_star, kappa=0.3, delta=12.0):
+    """Margin 1/λ with λ = κ/u + δ sign(u), u = log γ − log γ*, and its exact slope: an
+    eigenvalue of X through +∞ at γ* that stays negative below (the margin tends to ±1/δ far
+    from γ*, as those of X do); fails below γ*."""
+    t_star = math.log(g_star)
+
+    def test(g):
+        u = math.log(g) - t_star
+        m = u / (kappa + delta * abs(u))
+        return SimpleNamespace(gamma=g, ok=u > 0, failed="" if u > 0 else "X", reason="", margins={"X": m},
+                               slopes={"X": kappa / (kappa + delta * abs(u)) ** 2})
+    return test
+
+
+def rho_test(g_star, curvature=0.5):
+    """A ρ-like margin m = 2u + curvature·sin(u) (slope ≥ 2 − curvature ≥ 1), without slopes."""
+    t_star = math.log(g_star)
+
+    def test(g):
+        u = math.log(g) - t_star
+        m = 2 * u + curvature * math.sin(u)
+        return SimpleNamespace(gamma=g, ok=m > 0, failed="" if m > 0 else "rho", reason="", margins={"rho": m},
+                               slopes={})
+    return test
+
+
+def blind_test(g_star):
+    """Pass/fail only: no margin, so the search can only bisect."""
+    return lambda g: SimpleNamespace(gamma=g, ok=g >= g_star, failed="" if g >= g_star else "X", reason="",
+                                     margins={}, slopes={})
+
+
+def test_hermite_mobius_root_is_exact_for_the_pole_model():
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        t_star, kappa, delta = rng.normal(), 10 ** rng.uniform(-2, 1), rng.uniform(-5, 30)
+        m = lambda t: (t - t_star) / (kappa + delta * (t - t_star))  # noqa: E731
+        s = lambda t: kappa / (kappa + delta * (t - t_star)) ** 2  # noqa: E731
+        t0, t1 = t_star + rng.uniform(0.001, 0.05), t_star + rng.uniform(-0.05, 0.05)
+        root = gi._hermite_mobius_root((t0, m(t0)), s(t0), (t1, m(t1)))
+        assert root == pytest.approx(t_star, abs=1e-9)
+
+
+def test_mobius_root_is_exact_for_the_pole_model():
+    t_star, kappa, delta = 0.3, 0.2, 7.0
+    m = lambda t: (t - t_star) / (kappa + delta * (t - t_star))  # noqa: E731
+    pts = [(t, m(t)) for t in (0.31, 0.35, 0.29)]
+    assert gi._mobius_root(pts) == pytest.approx(t_star, abs=1e-12)
+
+
+def test_proved_bounds():
+    slopes = {"rho": 1.0}
+    passed = SimpleNamespace(gamma=2.0, ok=True, failed="", margins={"rho": 0.1, "X": 0.5})
+    lower, upper = gi._proved_bounds(passed, slopes)
+    assert upper == 2.0 and lower == pytest.approx(2.0 * math.exp(-0.1), rel=1e-8) and lower < 2.0 * math.exp(-0.1)
+    failed_rho = SimpleNamespace(gamma=2.0, ok=False, failed="rho", margins={"rho": -0.1, "X": 0.5})
+    lower, upper = gi._proved_bounds(failed_rho, slopes)
+    assert lower == 2.0 and upper == pytest.approx(2.0 * math.exp(0.1), rel=1e-8) and upper > 2.0 * math.exp(0.1)
+    # A test that failed on another condition proves nothing above its gamma.
+    failed_x = SimpleNamespace(gamma=2.0, ok=False, failed="X", margins={"X": -0.5})
+    assert gi._proved_bounds(failed_x, slopes) == (2.0, math.inf)
+    assert gi._proved_bounds(passed, {}) == (0.0, 2.0)
+
+
+@pytest.mark.parametrize("g_star", [0.01, 0.75, 1.0, 9.5, 3e4])
+@pytest.mark.parametrize("rtol", [1e-6, 1e-9])
+def test_pole_margin_converges_with_few_tests(g_star, rtol):
+    opt, (lo, hi), tests = gamma_iteration(pole_test(g_star), 0.5 * g_star, 1.6 * g_star, None, rtol)
+    assert lo < g_star <= hi and hi / lo - 1 <= rtol and opt.gamma == hi
+    # Bisection of [0.5, 1.6] gamma* in log gamma needs log2(log(3.2)/log1p(rtol)) = 20 (rtol 1e-6)
+    # and 30 (1e-9) tests; the predictions need half of that or fewer (measured 9 and 10).
+    bisection = math.log2(math.log(3.2) / math.log1p(rtol))
+    assert len(tests) <= bisection / 2
+
+
+@pytest.mark.parametrize("g_star", [0.3, 9.5, 200.0])
+def test_rho_margin_brackets_are_proved_and_short(g_star):
+    # With a minimum slope, passing and failing tests bound gamma_opt from both sides.
+    opt, (lo, hi), tests = gamma_iteration(rho_test(g_star), 0.2 * g_star, 2 * g_star, None, 1e-6,
+                                           min_slopes={"rho": 1.0})
+    assert lo < g_star <= hi and hi / lo - 1 <= 1e-6
+    plain = gamma_iteration(rho_test(g_star), 0.2 * g_star, 2 * g_star, None, 1e-6)[2]
+    assert len(tests) <= len(plain)
+    assert opt is None or opt.gamma == hi  # hi may be proved by a failed test's margin
+
+
+def test_blind_tests_fall_back_to_bisection():
+    g_star, rtol = 3.7, 1e-6
+    _, (lo, hi), tests = gamma_iteration(blind_test(g_star), 1.0, 2.0, None, rtol)
+    assert lo < g_star <= hi and hi / lo - 1 <= rtol
+    # Upward search 2 -> 8 (2 tests), then bisection of [2, 8] in log gamma to rtol.
+    assert len(tests) <= 2 + math.ceil(math.log2(math.log(4.0) / math.log1p(rtol))) + 1
+
+
+def test_without_lower_bound_the_search_goes_down():
+    g_star = 1e-3
+    _, (lo, hi), tests = gamma_iteration(pole_test(g_star), 0.0, 1.0, None, 1e-6)
+    assert lo < g_star <= hi and hi / lo - 1 <= 1e-6
+
+
+def test_gamma_max():
+    with pytest.raises(GammaSearchFailed, match="no admissible gamma up to 2") as exc:
+        gamma_iteration(pole_test(5.0), 1.0, 1.5, 2.0, 1e-6)
+    assert exc.value.bracket[0] == pytest.approx(2.0) and exc.value.bracket[1] == math.inf
+    with pytest.raises(GammaSearchFailed, match="not above the lower bound 3"):
+        gamma_iteration(pole_test(5.0), 3.0, 6.0, 2.0, 1e-6)
+    opt, (lo, hi), _ = gamma_iteration(pole_test(5.0), 1.0, 1.5, 100.0, 1e-6)
+    assert lo < 5.0 <= hi
