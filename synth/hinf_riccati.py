@@ -382,7 +382,13 @@ def _gamma_lower_bound(nz: _Normalized):
     """Step 2: (γ_lb, start of the upper search, D11 bound)."""
     d11 = nz.d11_bound
     parrott, p11 = _parrott_bound(nz)
-    lb = max(d11, parrott, _h2_bound(nz))
+    h2 = _h2_bound(nz)
+    lb = max(d11, parrott, h2)
+    if h2 == lb > 0:
+        # The H2 bound is close where X and Y vary little with γ (γ_opt/bound ≤ 1.3 on the
+        # benchmark and random problems where it is the largest), and a test there that fails
+        # on ρ(XY) still proves an admissible γ (``MIN_SLOPES``): start nearer than 2·lb.
+        return lb, 1.5 * lb, d11
     start = 2.0 * lb if lb > 0 else (p11 if p11 > 0 else 1.0)
     return lb, start, d11
 
