@@ -11,8 +11,9 @@ implementation), their relative difference, and median wall times over
   loop with the level-set H∞ norm (synth.norms.hinfnorm).
 
 Equal tolerance: ours stops when hi/lo − 1 ≤ RTOL; sb10ad stops when its
-(absolute) bisection step is below gtol, and gets gtol = RTOL·γ_ours and the
-first feasible γ of our bracket search as its start, so both resolve γ to the
+(absolute) bisection step is below gtol, and gets gtol = RTOL·γ_ours and, as its
+start, the first γ our search knew to be admissible (a passing test, or the
+upper bound proved by a test that failed on ρ(XY)), so both resolve γ to the
 same relative accuracy from the same information.
 
 Ratios: ``core/sb`` is like for like (sb10ad does no independent verification)

@@ -3,10 +3,10 @@
 The search only needs a test ``test(γ)`` that says whether γ is admissible and,
 for each condition it evaluated, a signed *margin* (> 0 where the condition
 holds) that is continuous in γ across the condition's boundary, with its slope
-d margin / d log γ.  :mod:`synth.hinf_riccati` supplies them for X ⪰ 0, Y ⪰ 0
-(±1/λ of the eigenvalue of X or Y that passes through infinity) and ρ(XY) < γ²
-(log γ − ½ log ρ(XY)).  Admissibility is monotone: if γ passes, every larger γ
-passes (ZDG Thm 17.11), so the set of admissible γ is [γ_opt, ∞).
+d margin / d log γ where available.  :mod:`synth.hinf_riccati` supplies them for
+X ⪰ 0, Y ⪰ 0 (±1/λ of the eigenvalue of X or Y that passes through infinity) and
+ρ(XY) < γ² (log γ − ½ log ρ(XY)).  Admissibility is monotone: if γ passes, every
+larger γ passes (ZDG Thm 17.11), so the set of admissible γ is [γ_opt, ∞).
 
 Steps, all in t = log γ:
 
@@ -20,18 +20,27 @@ Steps, all in t = log γ:
    highest root predicted from the margins (``_predict``) and placed just beyond
    it so that the expected outcome closes the bracket (``_place_test``).
 
+Bounds (``_proved_bounds``): a failed test proves γ_opt ≥ γ, a passing one
+γ_opt ≤ γ.  For a condition whose margin is known to grow at least with slope σ
+(``min_slopes``; the ρ margin, σ = 1), a passing test also proves γ_opt ≥
+γ exp(−m/σ), and a test that failed on that condition alone proves every γ above
+γ exp(−m/σ) admissible; near the root a single test then closes the bracket.
+
 Prediction (``_hermite_mobius_root``): an eigenvalue passing through infinity
 at t* behaves as λ = κ/(t − t*) + δ, i.e. the margin m = 1/λ is a Möbius
 function of t.  From the latest two tests of a condition, the value and slope of
-the one and the value of the other fix κ, δ and t*; the same with the roles
+the newer and the value of the older fix κ, δ and t*; the same with the roles
 exchanged gives a second root, and their difference is the uncertainty of the
 prediction.  The model is exact for that eigenvalue model and, as δ → ∞, for a
-linear margin (ρ(XY) varying slowly); with a single test, Newton's step
-t − m/m′.  Safeguards: a bisection step (geometric mean) replaces the prediction
-while predictions do not contract (each moves by at most half as much as the one
-before, Brent's rule) outside the final 64 tol; when every prediction lies below
-a lower bound that no test has confirmed, that bound is tested first (Parrott
-bounds are often attained).  The worst case is therefore bisection.
+linear margin.  Without slopes, the three-point Möbius and secant roots; with a
+single test, Newton's step when it is short (always for ρ, whose margin is close
+to linear).  Conditions that held at the highest failed test are left out: their
+boundary lies below the bracket.  Safeguards: a bisection step (geometric mean)
+replaces the prediction while predictions do not contract (each moves by at most
+half as much as the one before, Brent's rule) outside the final 64 tol; when
+every prediction lies below a lower bound that no test has confirmed, that bound
+is tested first (Parrott bounds are often attained).  The worst case is
+therefore bisection.
 """
 
 from __future__ import annotations
@@ -50,7 +59,8 @@ _UP_PUSH = 0.05  # upward search: a test is placed this far (in log γ) beyond t
 
 
 class GammaSearchFailed(Exception):
-    """No admissible γ was found; ``bracket`` = (largest γ that failed, ∞)."""
+    """No admissible γ up to the end of the search; ``bracket`` = (lo, hi) reached, hi = ∞ or an
+    admissible γ beyond that end proved by a failed test (``_proved_bounds``)."""
 
     def __init__(self, message, bracket):
         super().__init__(message)
@@ -111,25 +121,16 @@ def _mobius_root(pts):
     return x0 + f0 * y1 * y2 * (f1 - f2) / det
 
 
-def _condition_points(tests):
-    """Latest three (t, margin, test) with a finite margin, per condition, newest first."""
-    pts: dict = {}
-    for t in reversed(tests):
-        x = math.log(t.gamma)
-        for key, m in t.margins.items():
-            if -math.inf < m < math.inf and len(pts.setdefault(key, [])) < 3:
-                pts[key].append((x, m, t))
-    return pts
-
-
 def _condition_roots(key, p):
     """Predicted roots of one condition, most trusted first, and their uncertainty (None if
-    unknown), from its points p (``_condition_points``).
+    unknown), from its latest points p = [(log γ, margin, test), ...], newest first.
 
     Two or more points: the Möbius root with the slope of the newest point through the
     second (``_hermite_mobius_root``); the same with the second's slope gives the
-    uncertainty.  Without slopes, the three-point Möbius and the secant roots.  One point of
-    the ρ condition: Newton's step (slope 1, the slope where ρ(XY) varies slowly, if none)."""
+    uncertainty.  Without slopes, the three-point Möbius and the secant roots.  One point:
+    Newton's step, for the ρ condition always (with slope 1, where ρ(XY) varies slowly, if
+    none), for the others when it is at most _NEWTON_REACH (far from the root the margin of
+    an eigenvalue through infinity is flat and Newton's step meaningless)."""
     if len(p) >= 2:
         s0 = _slope(p[0][2], key)
         r0 = _hermite_mobius_root(p[0], s0, p[1]) if math.isfinite(s0) else None
@@ -146,7 +147,7 @@ def _condition_roots(key, p):
     return [], None
 
 
-def _predict(tests, L, H):
+def _predict(br, L, H):
     """Predicted γ_opt as (r, uncertainty e, condition, its points) in log γ, r = −∞ when every
     root lies at or below L, or r = None without a prediction.
 
@@ -155,11 +156,10 @@ def _predict(tests, L, H):
     condition that held at the highest failed test holds at every larger γ, so its boundary
     lies below the bracket and it is left out.  e defaults to a tenth of the step from the
     latest test."""
-    top = max((t for t in tests if not t.ok), key=lambda t: t.gamma, default=None)
-    held = {k for k, m in top.margins.items() if m > 0} if top is not None else set()
+    held = {k for k, m in br.top.margins.items() if m > 0} if br.top is not None else ()
     best, below = None, False
-    x_last = math.log(tests[-1].gamma)
-    for key, p in _condition_points(tests).items():
+    x_last = math.log(br.tests[-1].gamma)
+    for key, p in br.points.items():
         if key in held:
             continue
         roots, e = _condition_roots(key, p)
@@ -196,19 +196,19 @@ def _place_test(r, e, L, H, tol_t):
     return min(max(x, L + d), H - d)
 
 
-def _next_log_gamma(tests, lo, lo_tested, hi, tol_t, history, min_slopes):
-    """Next test point in log γ inside the bracket (lo, hi) (``_predict``, ``_place_test``).
+def _next_log_gamma(br, tol_t, history, min_slopes):
+    """Next test point in log γ inside the bracket of ``br`` (``_predict``, ``_place_test``).
 
     ``history`` holds the earlier predictions (None for a bisection step).  When the root is
     predicted from a condition with a minimum slope (``min_slopes``) to within 0.45 tol/ŝ, ŝ
     the slope estimated from its latest points, the test is placed at the prediction: its
     margin is then below 0.45 tol in magnitude, and the bound it implies (``_proved_bounds``)
     closes the bracket whether it passes or fails."""
-    L, H = math.log(lo), math.log(hi)
-    r, e, key, pts = _predict(tests, L, H)
+    L, H = math.log(br.lo), math.log(br.hi)
+    r, e, key, pts = _predict(br, L, H)
     if r is None or r == -math.inf:
         history.append(None)
-        if r == -math.inf and not lo_tested:
+        if r == -math.inf and not br.lo_tested:
             return L + min(_CLOSE * tol_t, (H - L) / 4)
         return 0.5 * (L + H)
     prev = [h for h in history if h is not None][-2:]
@@ -248,17 +248,29 @@ def _proved_bounds(t, min_slopes):
 
 
 class _Bracket:
-    """The tests so far and the bracket [lo, hi] they prove (``_proved_bounds``)."""
+    """The tests so far, the bracket [lo, hi] they prove (``_proved_bounds``), the latest three
+    (log γ, margin, test) with a finite margin per condition (newest first) and the highest
+    failed test."""
 
     def __init__(self, test, lb, min_slopes):
         self.test, self.min_slopes = test, min_slopes
         self.tests: list = []
+        self.points: dict = {}
+        self.top = None
         self.lo, self.hi, self.lo_tested = lb, math.inf, False
 
     def run(self, gamma):
         """Test γ and narrow the bracket; returns the test."""
         t = self.test(gamma)
         self.tests.append(t)
+        x = math.log(t.gamma)
+        for key, m in t.margins.items():
+            if -math.inf < m < math.inf:
+                p = self.points.setdefault(key, [])
+                p.insert(0, (x, m, t))
+                del p[3:]
+        if not t.ok and (self.top is None or t.gamma > self.top.gamma):
+            self.top = t
         lower, upper = _proved_bounds(t, self.min_slopes)
         if lower > self.lo:
             self.lo, self.lo_tested = lower, True
@@ -286,7 +298,7 @@ def _upper_bracket(br, start, gamma_max, tol_t):
         if g >= limit:
             raise GammaSearchFailed(f"no admissible gamma up to {g:.6g} (last test: {t.reason})", (br.lo, br.hi))
         x, step = math.log(g), math.log(GROWTH)
-        r, e, _, _ = _predict(br.tests, x, x + step)
+        r, e, _, _ = _predict(br, x, x + step)
         if r is not None and r != -math.inf:
             step = min(max(r - x + max(2 * e, _UP_PUSH), 4 * tol_t), step)
         g = min(math.exp(x + step), limit)
@@ -363,6 +375,6 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
         _lower_bracket(br)
     history: list = []
     while math.log(br.hi / br.lo) > tol_t:
-        br.run(float(math.exp(_next_log_gamma(br.tests, br.lo, br.lo_tested, br.hi, tol_t, history, min_slopes))))
+        br.run(float(math.exp(_next_log_gamma(br, tol_t, history, min_slopes))))
     opt = next((t for t in reversed(br.tests) if t.ok and t.gamma == br.hi), None)
     return opt, (float(br.lo), float(br.hi)), br.tests

@@ -24,10 +24,16 @@ Steps (each a helper named after it):
    ratio: γ_opt came out 4e-6 too low there, and central controllers built at
    1.001·γ_opt were not γ-suboptimal.  The controller is returned in the balanced
    coordinates; the certificate X, Y in those of P.
+1c. ``_zero_solution``: with D12 square and A − B2 D12⁻¹ C1 Hurwitz, X(γ) = 0 for every
+   γ (the output-estimation special problem, ZDG §16.8); dually Y(γ) = 0 with D21
+   square and A − B1 D21⁻¹ C2 Hurwitz (disturbance feedforward: SISO mixed
+   sensitivity with a stable A − B1 C2, e.g. the thesis problem).  That equation is
+   then not solved, and ρ(XY) = 0.
 2. ``_gamma_lower_bound``: the D11 admissibility bound
-   γ > max(σ̄[D1111 D1112], σ̄[D1111; D1121]) (ZDG Thm 17.11) and the Parrott
-   bound max(σ̄(P12⊥* P11), σ̄(P11 P21⊥)) at test frequencies, which holds for
-   every controller because T_zw(jω) = P11 + P12 Q P21.
+   γ > max(σ̄[D1111 D1112], σ̄[D1111; D1121]) (ZDG Thm 17.11), the Parrott
+   bound max(σ̄(P12⊥* P11), σ̄(P11 P21⊥)) at ω = 0, which holds for every
+   controller because T_zw(jω) = P11 + P12 Q P21, and the H2 bound √ρ(X₂Y₂) from
+   the stabilizing solutions at γ = ∞ (``_h2_bound``: X(γ) ⪰ X₂, Y(γ) ⪰ Y₂).
 3. ``_admissible(γ)``: with D1• = [D11 D12], D•1 = [D11; D21],
    R = D1•ᵀD1• − diag(γ²I, 0) and R̃ = D•1D•1ᵀ − diag(γ²I, 0):
 
@@ -42,20 +48,20 @@ Steps (each a helper named after it):
    17.11).  X ⪰ 0 (``_psd_test``) is decided with the accuracy of the subspace:
    X fails definiteness only through an eigenvalue passing through infinity, and
    where the sign of that eigenvalue is not resolved γ is rejected, so that
-   round-off cannot report γ_opt below the infimum.
-4. ``_gamma_iteration``: bracket [infeasible or lower bound, feasible] grown
-   geometrically (×4) from a data-derived start (2·γ_lb), then shrunk to
-   ``gamma_rtol`` (relative width).  Each test leaves signed margins that are
-   continuous in γ across their boundary (±1/λ of the eigenvalue of X or Y that
-   passes through infinity where X or Y loses definiteness, log γ − ½ log ρ(XY));
-   the next γ is the highest root predicted from them (``_predict``: inverse
-   Möbius interpolation through the latest three tests of a condition, exact for
-   λ = κ/(γ − γ*) + δ; secant through two; for ρ(XY) from one test, γ² = ρ(XY)),
-   placed just beyond the prediction so that the expected outcome closes the
-   bracket (``_place_test``).  Safeguards: bisection while the predictions do
-   not contract (Brent's rule); when every prediction falls below an untested
-   lower bound, the bound is tested first (Parrott bounds are often tight; then
-   2 tests suffice).
+   round-off cannot report γ_opt below the infimum.  Each test leaves signed
+   margins, continuous in γ across their boundary: ±1/λ of the eigenvalue of X or Y
+   that passes through infinity where X or Y loses definiteness, and
+   log γ − ½ log ρ(XY); their slopes in log γ are computed when the search asks for
+   them, from dX/dγ (a Lyapunov equation solved in the Schur basis the Riccati
+   solution came from, ``_derivative_form``) and first-order perturbation of ρ.
+4. ``_gamma_iteration``: :func:`synth.gamma_iteration.gamma_iteration` on these
+   tests (upward search from 2·γ_lb, 1.5·γ_lb when the H2 bound is the largest,
+   predictions of the root from the margins and slopes, Brent-type bisection
+   safeguard), to ``gamma_rtol`` (relative width of the bracket).  The ρ margin
+   grows at least with slope 1 (X and Y are nonincreasing in γ, ``MIN_SLOPES``), so
+   a passing test proves γ_opt ≥ γ exp(−margin) and a test that fails on ρ(XY)
+   alone proves every γ above γ exp(−margin) admissible: the bracket ends need not
+   both be tested.
 5. ``_central_controller`` at γ = backoff·γ_opt (ZDG Thm 17.11 with Φ = 0):
    F = −R⁻¹(D1•ᵀC1 + BᵀX), L = −(B1D•1ᵀ + YCᵀ)R̃⁻¹, Z = (I − γ⁻²YX)⁻¹,
    D̂11 = −D1121 D1111ᵀ(γ²I − D1111 D1111ᵀ)⁻¹ D1112 − D1122,
@@ -184,6 +190,7 @@ class _GammaTest:
     X: np.ndarray | None = None
     Y: np.ndarray | None = None
     rho: float = float("nan")
+    RiGc: tuple = (None, None)  # R⁻¹Gc and R̃⁻¹Gc of the two Hamiltonians (``_hamiltonian``), where computed
 
 
 def _plant_arrays(P, nmeas, ncon, name):
@@ -253,8 +260,8 @@ def _normalize_d12_d21(A, B, C, D, nmeas, ncon, name) -> _Normalized:
     D11 = Qz @ D[:p1, :m1] @ Qwt
     D1dot, Ddot1 = np.zeros((p1, m)), np.zeros((p, m1))  # [D11 D12], [D11; D21] after normalization
     D1dot[:, :m1], Ddot1[:p1] = D11, D11
-    D1dot[range(p1 - ncon, p1), range(m1, m)] = 1.0
-    Ddot1[range(p1, p), range(m1 - nmeas, m1)] = 1.0
+    np.fill_diagonal(D1dot[p1 - ncon:, m1:], 1.0)
+    np.fill_diagonal(Ddot1[p1:, m1 - nmeas:], 1.0)
     return _Normalized(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, Tu=Tu, Ty=Ty, d=dsc, cond_u=cu, cond_y=cy,
                        B=Bn, C=Cn, ham_x=_hamiltonian_data(A, Bn, C1, D1dot, m1),
                        ham_y=_hamiltonian_data(A.T, Cn.T, B1.T, Ddot1.T, p1), d11_bound=_d11_bound(D11, ncon, nmeas),
@@ -292,7 +299,7 @@ def _balance_states(A, B, C):
     S = np.zeros((n + 1, n + 1))
     S[:n, :n], S[:n, n], S[n, :n] = A, np.sqrt((B * B).sum(axis=1)), np.sqrt((C * C).sum(axis=0))
     *_, scale, info = _gebal(S, scale=1, permute=0)
-    if info != 0 or not np.all(np.isfinite(scale)) or scale[n] == 0:
+    if info != 0 or not math.isfinite(scale.sum()) or scale[n] == 0:
         return np.ones(n)
     return scale[:n] / scale[n]
 
@@ -308,7 +315,7 @@ def _hamiltonian_data(A, B, C1, D1, k):
     Gb[:n], Gb[n:] = B, -C1.T @ D1
     Gc[:, :n], Gc[:, n:] = D1.T @ C1, B.T
     E = np.zeros((m, m))
-    E[range(k), range(k)] = 1.0
+    np.fill_diagonal(E[:k, :k], 1.0)
     return H0, Gb, Gc, D1.T @ D1, E
 
 
@@ -420,8 +427,8 @@ def _graph_basis_solution(H, balance, h1=None):
     """X = Z21 Z11⁻¹ from the stable invariant subspace [Z11; Z21] of H (ordered real Schur
     form, LAPACK dgees + dtrsen; with ``balance`` H is first scaled by LAPACK dgebal, a
     diagonal similarity, and Z scaled back).  H is not modified; ``h1`` is ‖H‖₁ if known.
-    Returns (X symmetrized, min |Re λ(H)|, reason, basis) with basis = (T11, Z11, LU factors
-    and pivots of Z11ᵀ): H [Z11; Z21] = [Z11; Z21] T11.  X is None when H has an eigenvalue
+    Returns (X symmetrized, min |Re λ(H)|, reason, basis) with basis = (T11, [Z11; Z21], LU
+    factors and pivots of Z11ᵀ): H [Z11; Z21] = [Z11; Z21] T11.  X is None when H has an eigenvalue
     with |Re λ| ≤ 100 (2n) ε ‖H‖₁ (the backward error of the Schur form: the stable and
     antistable halves cannot be separated) or Z11 is singular."""
     n = H.shape[0] // 2
@@ -447,7 +454,7 @@ def _graph_basis_solution(H, balance, h1=None):
     X = 0.5 * (X + X.T)
     if info != 0 or not math.isfinite(X.sum()):
         return None, gap, "the stable subspace is not a graph (Z11 singular)", None
-    return X, gap, "", (T[:n, :n], Z[:n, :n], lu, piv)
+    return X, gap, "", (T[:n, :n], Z[:, :n], lu, piv)
 
 
 def _stable_subspace_solution(H):
@@ -526,31 +533,36 @@ def _psd_test(X, check, vectors):
     return True, (1.0 / lam[-1] if hi > 0 else np.inf), lam, V, ""
 
 
-def _derivative_form(basis, X, RiGc, k, gamma):
-    """dX/dγ of the stabilizing solution X, as (W, LU factors of Z11ᵀ) for ``_quadratic``.
+def _derivative_form(basis, sigma, RiGc, k, gamma):
+    """dX/dγ of the stabilizing solution X, as (W, c, LU factors of Z11ᵀ) for ``_quadratic``.
 
     Differentiating the Riccati equation of H(γ) = H0 − Gb R(γ)⁻¹ Gc (``_hamiltonian``) at
     its stabilizing solution gives the Lyapunov equation
     A_clᵀ X′ + X′ A_cl = [−X I] H′(γ) [I; X] = 2γ F_wᵀ F_w, A_cl = Ah − Gh X,
     because H′ = −2γ Gb R⁻¹ E R⁻¹ Gc and [−X I] Gb = −(Gc [I; X])ᵀ for both Hamiltonians;
     F_w is the first k rows of F = −R⁻¹ Gc [I; X] (the worst-case disturbance gain), and
-    X′ ⪯ 0 (X is nonincreasing in γ).  With A_cl = Z11 T11 Z11⁻¹ (``basis``) and
-    W = Z11ᵀ X′ Z11 it is the quasi-triangular T11ᵀ W + W T11 = 2γ (F_w Z11)ᵀ (F_w Z11)
-    (LAPACK dtrsyl: no further factorization).  None if dtrsyl fails."""
-    T11, Z11, lu, piv = basis
-    n = X.shape[0]
-    FZ = (RiGc[:k, :n] + RiGc[:k, n:] @ X) @ Z11
-    W, scale, info = _trsyl(T11, T11, (2.0 * gamma) * (FZ.T @ FZ), trana="T")
+    X′ ⪯ 0 (X is nonincreasing in γ).  With the stable basis [Z11; Z21] of the σ-scaled
+    Hamiltonian (``basis``), A_cl = Z11 T11 Z11⁻¹ and X Z11 = σ Z21, so F_w Z11 =
+    R⁻¹Gc[:k] [Z11; σ Z21], and W = Z11ᵀ X′ Z11 / c, c = 2γ, solves the quasi-triangular
+    T11ᵀ W + W T11 = (F_w Z11)ᵀ (F_w Z11) (LAPACK dtrsyl: no further factorization).
+    None if dtrsyl fails."""
+    T11, Z1, lu, piv = basis
+    n = T11.shape[0]
+    if sigma != 1.0:
+        Z1 = Z1.copy()
+        Z1[n:] *= sigma
+    FZ = RiGc[:k] @ Z1
+    W, scale, info = _trsyl(T11, T11, FZ.T @ FZ, trana="T")
     if info < 0 or not scale > 0:
         return None
-    return W / scale, lu, piv
+    return W, 2.0 * gamma / scale, lu, piv
 
 
 def _quadratic(form, a):
-    """aᵀ X′ a for the derivative form of ``_derivative_form``: wᵀ W w with Z11 w = a."""
-    W, lu, piv = form
+    """aᵀ X′ a for the derivative form of ``_derivative_form``: c wᵀ W w with Z11 w = a."""
+    W, c, lu, piv = form
     w = _getrs(lu, piv, a, trans=1)[0]
-    return float(w @ W @ w)
+    return c * float(w @ W @ w)
 
 
 class _Slopes(dict):
@@ -568,13 +580,13 @@ class _Slopes(dict):
         return value
 
 
-def _lazy_form(basis, X, RiGc, k, gamma):
+def _lazy_form(basis, sigma, RiGc, k, gamma):
     """``_derivative_form`` of one Riccati solution, computed on the first call only."""
     cache = []
 
     def form():
         if not cache:
-            cache.append(_derivative_form(basis, X, RiGc, k, gamma))
+            cache.append(_derivative_form(basis, sigma, RiGc, k, gamma))
         return cache[0]
     return form
 
@@ -604,31 +616,32 @@ def _rho_margin(gamma, rho):
 def _riccati_condition(nz: _Normalized, which: str, gamma: float, margins: dict, slopes: _Slopes):
     """X ⪰ 0 (``which`` = "X") or Y ⪰ 0 ("Y") at γ, recording its margin and (pending) slope.
 
-    Returns (solution or None, eigenvalues, eigenvectors, derivative form or None, failed,
-    reason) with failed "" when the condition holds, "hamiltonian" when the solution does not
-    exist, else ``which``.  The slope is that of the eigenvalue the margin is taken from."""
+    Returns (solution or None, eigenvalues, eigenvectors, derivative form or None, R⁻¹Gc or
+    None, failed, reason) with failed "" when the condition holds, "hamiltonian" when the
+    solution does not exist, else ``which``.  The slope is that of the eigenvalue the margin is
+    taken from."""
     ham, k = (nz.ham_x, nz.B1.shape[1]) if which == "X" else (nz.ham_y, nz.C1.shape[0])
     if nz.zero_x if which == "X" else nz.zero_y:
         n = nz.A.shape[0]
         margins[which] = math.inf
-        return np.zeros((n, n)), np.zeros(n), np.eye(n), None, "", ""
+        return np.zeros((n, n)), np.zeros(n), np.eye(n), None, None, "", ""
     try:
         H, RiGc = _hamiltonian(*ham, gamma)
     except NumericalError as exc:  # γ at the D11 bound: R(γ) singular, not admissible
-        return None, None, None, None, "hamiltonian", str(exc)
+        return None, None, None, None, None, "hamiltonian", str(exc)
     X, check, basis, why = _stable_subspace_solution(H)
     if X is None:
-        return None, None, None, None, "hamiltonian", f"{which}: {why}"
+        return None, None, None, None, RiGc, "hamiltonian", f"{which}: {why}"
     ok, margins[which], lam, V, why = _psd_test(X, check, vectors=True)
     form = None
     if V is not None:
-        form = _lazy_form(basis, X, RiGc, k, gamma)
+        form = _lazy_form(basis, check[0], RiGc, k, gamma)
         if math.isfinite(margins[which]):
             i = -1 if ok else 0
             slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)
     if not ok:
-        return X, lam, V, form, which, f"{which} is not positive semidefinite ({why})"
-    return X, lam, V, form, "", ""
+        return X, lam, V, form, RiGc, which, f"{which} is not positive semidefinite ({why})"
+    return X, lam, V, form, RiGc, "", ""
 
 
 def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
@@ -641,15 +654,15 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
     slopes = _Slopes()
     if not gamma > nz.d11_bound:
         return _GammaTest(gamma, False, "hamiltonian", f"gamma <= the D11 bound {nz.d11_bound:.6g}", margins, slopes)
-    X, _, _, fx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
+    X, _, _, fx, rx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
     if failed:
         return _GammaTest(gamma, False, failed, why, margins, slopes, X)
-    Y, ly, Vy, fy, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
+    Y, ly, Vy, fy, ry, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
     if failed:
         return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y)
     if nz.zero_x or nz.zero_y:
         margins["rho"] = math.inf
-        return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0)
+        return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0, (rx, ry))
     Lh = Vy * np.sqrt(np.maximum(ly, 0.0))  # Y = Lh Lhᵀ, ρ(XY) = λmax(Lhᵀ X Lh)
     mu, U, _ = _syevd(Lh.T @ X @ Lh, compute_v=1)
     rho = float(mu[-1])
@@ -658,7 +671,7 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
         slopes.pending["rho"] = lambda: _rho_slope(fx, fy, X, Lh @ U[:, -1], rho, gamma)
     ok = rho < gamma**2
     return _GammaTest(gamma, ok, "" if ok else "rho", "" if ok else f"rho(XY) = {rho:.6g} >= gamma^2",
-                      margins, slopes, X, Y, rho)
+                      margins, slopes, X, Y, rho, (rx, ry))
 
 
 # --------------------------------------------------- step 4: γ-iteration
@@ -684,7 +697,9 @@ def _central_controller(nz: _Normalized, test: _GammaTest):
     ≤ n ε (the factor is singular to working precision)."""
     n, m1, m2, p1, p2 = nz.sizes
     g, X, Y = test.gamma, test.X, test.Y
-    RiGc, RtiGc = _hamiltonian_x(nz, g)[1], _hamiltonian_y(nz, g)[1]
+    RiGc, RtiGc = test.RiGc
+    RiGc = _hamiltonian_x(nz, g)[1] if RiGc is None else RiGc
+    RtiGc = _hamiltonian_y(nz, g)[1] if RtiGc is None else RtiGc
     F = -(RiGc[:, :n] + RiGc[:, n:] @ X)  # −R⁻¹(D1•ᵀC1 + BᵀX)
     L = -(RtiGc[:, :n] + RtiGc[:, n:] @ Y).T  # −(B1D•1ᵀ + YCᵀ)R̃⁻¹ (R̃ symmetric)
     F12, F2 = F[m1 - p2:m1], F[m1:]
@@ -706,7 +721,7 @@ def _central_controller(nz: _Normalized, test: _GammaTest):
 def _loop_shift_d22(nz: _Normalized, Kn, D22):
     """Step 6: K₀ = Tu Kn Ty, then K = K₀ (I + D22 K₀)⁻¹ for the plant's D22."""
     Ak, Bk, Ck, Dk = Kn[0], Kn[1] @ nz.Ty, nz.Tu @ Kn[2], nz.Tu @ Kn[3] @ nz.Ty
-    if not np.any(D22):
+    if not D22.any():
         return Ak, Bk, Ck, Dk
     W = np.eye(Dk.shape[0]) + Dk @ D22
     if np.linalg.cond(W) > 1.0 / np.sqrt(_EPS):
