@@ -26,13 +26,13 @@ Bounds (``_proved_bounds``): a failed test proves γ_opt ≥ γ, a passing one
 γ exp(−m/σ), and a test that failed on that condition alone proves every γ above
 γ exp(−m/σ) admissible; near the root a single test then closes the bracket.
 
-Prediction (``_hermite_mobius_root``): an eigenvalue passing through infinity
-at t* behaves as λ = κ/(t − t*) + δ, i.e. the margin m = 1/λ is a Möbius
-function of t.  From the latest two tests of a condition, the value and slope of
-the newer and the value of the older fix κ, δ and t*; the same with the roles
-exchanged gives a second root, and their difference is the uncertainty of the
-prediction.  The model is exact for that eigenvalue model and, as δ → ∞, for a
-linear margin.  Without slopes, the three-point Möbius and secant roots; with a
+Prediction (``_hermite_mobius_root``, ``_two_slope_root``): an eigenvalue passing
+through infinity at t* behaves as λ = κ/(t − t*) + δ + ε (t − t*), i.e. the margin
+m = 1/λ is close to a Möbius function of t.  From the latest two tests of a
+condition, values and slopes fix κ, δ, ε and t*; the root without the drift term
+ε (value and slope of the newer test, value of the older) is the check, and the
+difference of the two roots is the uncertainty of the prediction.  The model
+covers, as δ → ∞, a linear margin.  Without slopes, the three-point Möbius and secant roots; with a
 single test, Newton's step when it is short (always for ρ, whose margin is close
 to linear).  Conditions that held at the highest failed test are left out: their
 boundary lies below the bracket.  Safeguards: a bisection step (geometric mean)
@@ -94,6 +94,29 @@ def _hermite_mobius_root(p, s0, q):
     return root if math.isfinite(root) else None
 
 
+def _two_slope_root(p, s0, q, s1):
+    """Root t* of λ = 1/m = κ/u + δ + ε u, u = t − t*, through the values and slopes at
+    p = (t0, m0) and q = (t1, m1); None when the data do not determine it.
+
+    λ′ = −s/m² (i = 0, 1).  With d = t1 − t0, A = λ0′ − λ1′ and B = λ0 − λ1 + d λ0′, the
+    equations give A/B = (2u0 + d)/(d (u0 + d)), so u0 = d (1 − q)/(q − 2) with q = A d/B.
+    One more term than ``_hermite_mobius_root`` (the linear drift of λ), hence a smaller
+    model error where both slopes are known."""
+    (t0, m0), (t1, m1) = p[:2], q[:2]
+    if m0 == 0 or m1 == 0 or t0 == t1:
+        return None
+    d = t1 - t0
+    A = -s0 / m0**2 + s1 / m1**2
+    B = 1 / m0 - 1 / m1 - d * s0 / m0**2
+    if not B != 0:
+        return None
+    qq = A * d / B
+    if not qq != 2:
+        return None
+    root = t0 - d * (1 - qq) / (qq - 2)
+    return root if math.isfinite(root) else None
+
+
 def _secant_root(p, q):
     """Root of the line through the (t, margin) points p and q; None if flat."""
     (x1, f1), (x2, f2) = p[:2], q[:2]
@@ -125,9 +148,11 @@ def _condition_roots(key, p):
     """Predicted roots of one condition, most trusted first, and their uncertainty (None if
     unknown), from its latest points p = [(log γ, margin, test), ...], newest first.
 
-    Two or more points: the Möbius root with the slope of the newest point through the
-    second (``_hermite_mobius_root``); the same with the second's slope gives the
-    uncertainty.  Without slopes, the three-point Möbius and the secant roots.  One point:
+    Two or more points: with both slopes, the root of ``_two_slope_root`` through the newest
+    two, its distance to the Möbius root with the newest slope (``_hermite_mobius_root``)
+    being the uncertainty; with the newest slope only, that Möbius root, and the one with the
+    second's slope for the uncertainty.  Without slopes, the three-point Möbius and the
+    secant roots.  One point:
     Newton's step, for the ρ condition always (with slope 1, where ρ(XY) varies slowly, if
     none), for the others when it is at most _NEWTON_REACH (far from the root the margin of
     an eigenvalue through infinity is flat and Newton's step meaningless)."""
@@ -135,7 +160,11 @@ def _condition_roots(key, p):
         s0 = _slope(p[0][2], key)
         r0 = _hermite_mobius_root(p[0], s0, p[1]) if math.isfinite(s0) else None
         if r0 is not None:
-            r1 = _hermite_mobius_root(p[1], _slope(p[1][2], key), p[0])
+            s1 = _slope(p[1][2], key)
+            r4 = _two_slope_root(p[0], s0, p[1], s1) if math.isfinite(s1) else None
+            if r4 is not None:
+                return [r4], abs(r4 - r0)
+            r1 = _hermite_mobius_root(p[1], s1, p[0])
             return [r0], (abs(r0 - r1) if r1 is not None else None)
         roots = [r for r in (_mobius_root(p) if len(p) == 3 else None, _secant_root(p[1], p[0])) if r is not None]
         return roots, (abs(roots[0] - roots[1]) if len(roots) == 2 else None)
@@ -365,7 +394,7 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
     >>> lo < 2 < hi, hi / lo - 1 <= 1e-9, opt.gamma == hi
     (True, True, True)
     >>> len(tests)  # bisection of [1, 3] would take 30
-    9
+    8
     """
     tol_t = math.log1p(rtol)
     min_slopes = min_slopes or {}

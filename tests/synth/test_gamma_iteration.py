@@ -64,6 +64,20 @@ def test_hermite_mobius_root_is_exact_for_the_pole_model():
         assert root == pytest.approx(t_star, abs=1e-9)
 
 
+def test_two_slope_root_is_exact_for_the_drifting_pole_model():
+    # lambda = kappa/u + delta + eps u: values and slopes at two points determine t* exactly.
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        t_star, kappa, delta, eps = rng.normal(), 10 ** rng.uniform(-2, 1), rng.uniform(-5, 30), rng.normal()
+        lam = lambda t: kappa / (t - t_star) + delta + eps * (t - t_star)  # noqa: E731
+        dlam = lambda t: -kappa / (t - t_star) ** 2 + eps  # noqa: E731
+        t0, t1 = t_star + rng.uniform(0.001, 0.05), t_star + rng.uniform(-0.05, 0.05)
+        m0, m1 = 1 / lam(t0), 1 / lam(t1)
+        s0, s1 = -dlam(t0) * m0**2, -dlam(t1) * m1**2  # slopes of m = 1/lambda
+        root = gi._two_slope_root((t0, m0), s0, (t1, m1), s1)
+        assert root == pytest.approx(t_star, abs=1e-8)
+
+
 def test_mobius_root_is_exact_for_the_pole_model():
     t_star, kappa, delta = 0.3, 0.2, 7.0
     m = lambda t: (t - t_star) / (kappa + delta * (t - t_star))  # noqa: E731
