@@ -88,7 +88,7 @@ def _hermite_mobius_root(p, s0, q):
     (t0, m0), (t1, m1) = p[:2], q[:2]
     d = t1 - t0
     den = (m1 - m0) * m0 - s0 * d * m1
-    if d == 0 or not den != 0 or not math.isfinite(s0):
+    if d == 0 or den == 0 or not math.isfinite(s0):
         return None
     root = t0 + (m1 - m0) * m0 * d / den
     return root if math.isfinite(root) else None
@@ -108,10 +108,10 @@ def _two_slope_root(p, s0, q, s1):
     d = t1 - t0
     A = -s0 / m0**2 + s1 / m1**2
     B = 1 / m0 - 1 / m1 - d * s0 / m0**2
-    if not B != 0:
+    if B == 0:
         return None
     qq = A * d / B
-    if not qq != 2:
+    if qq == 2:
         return None
     root = t0 - d * (1 - qq) / (qq - 2)
     return root if math.isfinite(root) else None

@@ -344,13 +344,13 @@ def _parrott_bound(nz: _Normalized):
     σ̄(P11(0))) — the latter seeds the upper search when the bound is 0 (only computed then);
     (0, 0) when A is singular to working precision (a pole at s = 0)."""
     n, m1, m2, p1, p2 = nz.sizes
-    lu, piv, AiB, info = _gesv(nz.A, nz.B)
+    lu, _, AiB, info = _gesv(nz.A, nz.B)
     if info != 0 or not math.isfinite(AiB.sum()) or _gecon(lu, _lange("1", nz.A))[0] <= n * _EPS:
         return 0.0, 0.0
     P0 = -(nz.C @ AiB)  # P(0) = D − C A⁻¹ B
     P0[:p1, :m1] += nz.D11
-    P0[range(p1 - m2, p1), range(m1, m1 + m2)] += 1.0  # D12 = [0; I]
-    P0[range(p1, p1 + p2), range(m1 - p2, m1)] += 1.0  # D21 = [0 I]
+    P0[p1 - m2:p1, m1:] += np.eye(m2)  # D12 = [0; I]
+    P0[p1:, m1 - p2:m1] += np.eye(p2)  # D21 = [0 I]
     P11 = P0[:p1, :m1]
     parrott = 0.0
     if p1 > m2:  # U⊥ᵀ P11, U⊥ the last p1 − m2 left singular vectors of P12

@@ -53,15 +53,20 @@ def blind_test(g_star):
                                      margins={}, slopes={})
 
 
+def pole_margin(t, t_star, kappa, delta, eps=0.0):
+    """(m, dm/dt) of m = 1/λ, λ = κ/u + δ + ε u, u = t − t*."""
+    u = t - t_star
+    lam = kappa / u + delta + eps * u
+    return 1 / lam, (kappa / u**2 - eps) / lam**2
+
+
 def test_hermite_mobius_root_is_exact_for_the_pole_model():
     rng = np.random.default_rng(0)
     for _ in range(50):
         t_star, kappa, delta = rng.normal(), 10 ** rng.uniform(-2, 1), rng.uniform(-5, 30)
-        m = lambda t: (t - t_star) / (kappa + delta * (t - t_star))  # noqa: E731
-        s = lambda t: kappa / (kappa + delta * (t - t_star)) ** 2  # noqa: E731
         t0, t1 = t_star + rng.uniform(0.001, 0.05), t_star + rng.uniform(-0.05, 0.05)
-        root = gi._hermite_mobius_root((t0, m(t0)), s(t0), (t1, m(t1)))
-        assert root == pytest.approx(t_star, abs=1e-9)
+        (m0, s0), (m1, _) = pole_margin(t0, t_star, kappa, delta), pole_margin(t1, t_star, kappa, delta)
+        assert gi._hermite_mobius_root((t0, m0), s0, (t1, m1)) == pytest.approx(t_star, abs=1e-9)
 
 
 def test_two_slope_root_is_exact_for_the_drifting_pole_model():
@@ -69,20 +74,14 @@ def test_two_slope_root_is_exact_for_the_drifting_pole_model():
     rng = np.random.default_rng(1)
     for _ in range(50):
         t_star, kappa, delta, eps = rng.normal(), 10 ** rng.uniform(-2, 1), rng.uniform(-5, 30), rng.normal()
-        lam = lambda t: kappa / (t - t_star) + delta + eps * (t - t_star)  # noqa: E731
-        dlam = lambda t: -kappa / (t - t_star) ** 2 + eps  # noqa: E731
         t0, t1 = t_star + rng.uniform(0.001, 0.05), t_star + rng.uniform(-0.05, 0.05)
-        m0, m1 = 1 / lam(t0), 1 / lam(t1)
-        s0, s1 = -dlam(t0) * m0**2, -dlam(t1) * m1**2  # slopes of m = 1/lambda
-        root = gi._two_slope_root((t0, m0), s0, (t1, m1), s1)
-        assert root == pytest.approx(t_star, abs=1e-8)
+        (m0, s0), (m1, s1) = (pole_margin(t, t_star, kappa, delta, eps) for t in (t0, t1))
+        assert gi._two_slope_root((t0, m0), s0, (t1, m1), s1) == pytest.approx(t_star, abs=1e-8)
 
 
 def test_mobius_root_is_exact_for_the_pole_model():
-    t_star, kappa, delta = 0.3, 0.2, 7.0
-    m = lambda t: (t - t_star) / (kappa + delta * (t - t_star))  # noqa: E731
-    pts = [(t, m(t)) for t in (0.31, 0.35, 0.29)]
-    assert gi._mobius_root(pts) == pytest.approx(t_star, abs=1e-12)
+    pts = [(t, pole_margin(t, 0.3, 0.2, 7.0)[0]) for t in (0.31, 0.35, 0.29)]
+    assert gi._mobius_root(pts) == pytest.approx(0.3, abs=1e-12)
 
 
 def test_proved_bounds():
@@ -133,6 +132,7 @@ def test_without_lower_bound_the_search_goes_down():
     g_star = 1e-3
     _, (lo, hi), tests = gamma_iteration(pole_test(g_star), 0.0, 1.0, None, 1e-6)
     assert lo < g_star <= hi and hi / lo - 1 <= 1e-6
+    assert tests[0].ok and any(not t.ok for t in tests)  # went down from 1 until a test failed
 
 
 def test_gamma_max():
@@ -141,5 +141,5 @@ def test_gamma_max():
     assert exc.value.bracket[0] == pytest.approx(2.0) and exc.value.bracket[1] == math.inf
     with pytest.raises(GammaSearchFailed, match="not above the lower bound 3"):
         gamma_iteration(pole_test(5.0), 3.0, 6.0, 2.0, 1e-6)
-    opt, (lo, hi), _ = gamma_iteration(pole_test(5.0), 1.0, 1.5, 100.0, 1e-6)
+    _, (lo, hi), _ = gamma_iteration(pole_test(5.0), 1.0, 1.5, 100.0, 1e-6)
     assert lo < 5.0 <= hi
