@@ -373,9 +373,9 @@ def _h2_bound(nz: _Normalized) -> float:
     sols = []
     for ham, k in ((nz.ham_x, nz.B1.shape[1]), (nz.ham_y, nz.C1.shape[0])):
         H0, Gb, Gc, R0, _ = ham
-        Ri = np.zeros_like(R0)
-        Ri[k:, k:] = np.linalg.inv(R0[k:, k:])
-        X = _stable_subspace_solution(H0 - Gb @ Ri @ Gc)[0]
+        RiGc = np.zeros_like(Gc)
+        RiGc[k:] = _gesv(R0[k:, k:], Gc[k:])[2]
+        X = _stable_subspace_solution(H0 - Gb @ RiGc)[0]
         if X is None:
             return 0.0
         sols.append(X)
@@ -688,7 +688,7 @@ def _central_d11(nz: _Normalized, gamma: float):
     if D1111.size == 0:
         return -D1122
     M = gamma**2 * np.eye(D1111.shape[0]) - D1111 @ D1111.T
-    return -D1121 @ D1111.T @ np.linalg.solve(M, D1112) - D1122
+    return -D1121 @ D1111.T @ _gesv(M, D1112)[2] - D1122
 
 
 def _central_controller(nz: _Normalized, test: _GammaTest):
@@ -724,9 +724,12 @@ def _loop_shift_d22(nz: _Normalized, Kn, D22):
     if not D22.any():
         return Ak, Bk, Ck, Dk
     W = np.eye(Dk.shape[0]) + Dk @ D22
-    if np.linalg.cond(W) > 1.0 / np.sqrt(_EPS):
+    lu, piv, info = _getrf(W)
+    if info != 0 or not _gecon(lu, _lange("1", W))[0] > _SQRT_EPS:  # LAPACK 1-norm estimate of 1/cond
         raise NumericalError("I + D_K D22 is singular: the loop with D22 is not well posed")
-    MCk, MDk = np.linalg.solve(W, Ck), np.linalg.solve(W, Dk)
+    n = Ck.shape[1]
+    M = _getrs(lu, piv, np.concatenate([Ck, Dk], axis=1))[0]  # W⁻¹ [C_K D_K]
+    MCk, MDk = M[:, :n], M[:, n:]
     return Ak - Bk @ D22 @ MCk, Bk - Bk @ D22 @ MDk, MCk, MDk
 
 
