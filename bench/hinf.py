@@ -22,6 +22,9 @@ our closed-loop re-verification.  Timings are medians of RUNS interleaved runs
 (the host load average is printed, as other processes inflate all columns), with
 OPENBLAS_NUM_THREADS=1 unless set otherwise.
 
+``tests``: admissibility tests of our γ-iteration (synth.gamma_iteration), without
+the one at the design γ; sb10ad bisects, log2(γ_start/gtol) ≈ 20 steps.
+
 Accuracy columns: |dγ|/γ against sb10ad, and against an independent SLICOT
 oracle, a bisection to 1e-9 relative on γ with slycot.sb10fd plus closed-loop
 stability as the admissibility test (``_sb10fd_bisection_gamma`` in
