@@ -21,7 +21,6 @@ Oracles (DESIGN.md "Public test oracles"):
 import dataclasses
 import doctest
 import json
-import time
 from pathlib import Path
 
 import control
@@ -347,12 +346,14 @@ def test_psd_test_resolution_of_the_largest_eigenvalue():
 
 
 # -------------------------------------------------------- named errors
-def test_d12_rank_loss_is_a_quick_named_error():
+def test_d12_rank_loss_is_a_named_error_before_any_gamma_test(monkeypatch):
+    # The rank check of the normalization rejects the plant before the gamma-iteration starts.
+    def no_test(nz, gamma):
+        raise AssertionError("a gamma test was run")
+    monkeypatch.setattr(hr, "_admissible", no_test)
     G, W_S = sp211()
-    t0 = time.perf_counter()
     with pytest.raises(DesignError, match="rank D12 = 0 < 1"):
         mixsyn(G, W_S=W_S)  # no W_KS: D12 = 0
-    assert time.perf_counter() - t0 < 1.0
 
 
 def test_unstabilizable_plant_reports_the_finding():
