@@ -301,6 +301,17 @@ def test_seeded_random_mixed_sensitivity_designs_are_gamma_suboptimal():
             assert d.diagnostics["closed_loop_max_real_pole"] < 0, (seed, backoff)
 
 
+@pytest.mark.slycot
+def test_random_problem_260_gamma_opt_is_not_conservative():
+    # random_mixsyn_problem(260): the search before the margin slopes and proved bounds returned
+    # gamma_opt = 0.7550, 36 % above the infimum, with a controller that passed its own verification
+    # (a valid but suboptimal design presented as optimal).  Oracle: SB10FD bisection, 0.5540948.
+    gp, p = random_mixsyn_problem(260)
+    d = hinfsyn(gp.P, p, p)
+    g_fd = _sb10fd_bisection_gamma(gp.P, p, p)
+    assert abs(d.gamma_min - g_fd) / g_fd <= 1e-6
+
+
 def test_stiff_x_limited_problem_gamma_opt_is_not_below_the_infimum():
     # random_mixsyn_problem(289): Hamiltonian gap 0.024 against a norm of 1e5 and ||X|| ~ 1.5e8/(gamma -
     # gamma_X): the sign of X's largest eigenvalue is not resolved in double precision within ~3 % of
