@@ -139,6 +139,10 @@ def main():
     for name, go, gs, rel, rel_fd, it, tc, tf, ts in rows:
         print(f"{name:<28} {go:13.8f} {gs:13.8f} {rel:8.1e} {rel_fd:8.1e} {it:5d} {tc:8.3f} {tf:8.3f} {ts:9.3f} "
               f"{tc / ts:7.2f} {tf / ts:7.2f}")
+    met = [r[0] for r in rows if r[6] / r[8] <= 0.5]
+    accurate = all(r[3] <= 1e-6 for r in rows)
+    print(f"targets: |dg|/g <= 1e-6 vs sb10ad on {'all' if accurate else 'not all'} problems; core/sb <= 0.5 on "
+          f"{len(met)} of {len(rows)} ({', '.join(r[0] for r in rows if r[0] not in met) or 'none'} above)")
 
 
 if __name__ == "__main__":
