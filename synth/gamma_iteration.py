@@ -212,7 +212,7 @@ def _place_test(r, e, L, H, tol_t):
     inside an end lies beyond r ± s, test there (the expected outcome closes the
     bracket); otherwise test _PUSH·tol beyond r toward the farther end (the
     expected outcome leaves r close to the new end, and the next such test closes
-    the bracket).  Always at least min(tol, width)/4 inside (L, H)."""
+    the bracket).  Always inside (L, H) by ``_inside``."""
     s = min(_PUSH * tol_t, 2.0 * max(e, tol_t / 20))
     x_hi, x_lo = H - _CLOSE * tol_t, L + _CLOSE * tol_t
     slack_hi = (r - s) - x_hi if x_hi > L else -math.inf  # test at x_hi expected to fail
@@ -221,6 +221,11 @@ def _place_test(r, e, L, H, tol_t):
         x = x_hi if slack_hi >= slack_lo else x_lo
     else:
         x = r + (_PUSH * tol_t if H - r > r - L else -_PUSH * tol_t)
+    return _inside(x, L, H, tol_t)
+
+
+def _inside(x, L, H, tol_t):
+    """x moved to at least min(tol, H − L)/4 inside (L, H), so that every test narrows the bracket."""
     d = min(tol_t, H - L) / 4
     return min(max(x, L + d), H - d)
 
@@ -250,8 +255,7 @@ def _next_log_gamma(br, tol_t, history, min_slopes):
             s = (pts[0][1] - pts[1][1]) / (pts[0][0] - pts[1][0])
         s = max(s if math.isfinite(s) else 0.0, min_slopes[key])
         if e * s < _PUSH * tol_t:
-            d = min(tol_t, H - L) / 4
-            return min(max(r, L + d), H - d)
+            return _inside(r, L, H, tol_t)
     return _place_test(r, e, L, H, tol_t)
 
 

@@ -83,6 +83,7 @@ u = K e.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -381,8 +382,16 @@ def _h2_bound(nz: _Normalized) -> float:
         sols.append(X)
     X2, Y2 = sols
     ly, Vy, _ = _syevd(Y2, compute_v=1)
+    return math.sqrt(max(_rho_xy(X2, ly, Vy)[0], 0.0))
+
+
+def _rho_xy(X, ly, Vy):
+    """ρ(XY) for X ⪰ 0 and Y = Vy diag(ly) Vyᵀ ⪰ 0: with Y = Lh Lhᵀ, Lh = Vy diag(√ly) (ly clipped
+    at 0), ρ(XY) = λmax(Lhᵀ X Lh), a symmetric eigenproblem.  Returns (ρ, Lh, u), u the unit top
+    eigenvector of Lhᵀ X Lh (Lh u is a right eigenvector of YX, ``_admissible``)."""
     Lh = Vy * np.sqrt(np.maximum(ly, 0.0))
-    return math.sqrt(max(float(_syevd(Lh.T @ X2 @ Lh, compute_v=0)[0][-1]), 0.0))
+    mu, U, _ = _syevd(Lh.T @ X @ Lh, compute_v=1)
+    return float(mu[-1]), Lh, U[:, -1]
 
 
 def _gamma_lower_bound(nz: _Normalized):
@@ -580,17 +589,6 @@ class _Slopes(dict):
         return value
 
 
-def _lazy_form(basis, sigma, RiGc, k, gamma):
-    """``_derivative_form`` of one Riccati solution, computed on the first call only."""
-    cache = []
-
-    def form():
-        if not cache:
-            cache.append(_derivative_form(basis, sigma, RiGc, k, gamma))
-        return cache[0]
-    return form
-
-
 def _eigenvalue_slope(form, v, lam, gamma):
     """d(1/λ)/d log γ = −γ (vᵀ X′ v)/λ² of the eigenvalue λ of X with unit eigenvector v."""
     f = form()
@@ -635,7 +633,7 @@ def _riccati_condition(nz: _Normalized, which: str, gamma: float, margins: dict,
     ok, margins[which], lam, V, why = _psd_test(X, check, vectors=True)
     form = None
     if V is not None:
-        form = _lazy_form(basis, check[0], RiGc, k, gamma)
+        form = functools.cache(functools.partial(_derivative_form, basis, check[0], RiGc, k, gamma))
         if math.isfinite(margins[which]):
             i = -1 if ok else 0
             slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)
@@ -663,12 +661,10 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
     if nz.zero_x or nz.zero_y:
         margins["rho"] = math.inf
         return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0, (rx, ry))
-    Lh = Vy * np.sqrt(np.maximum(ly, 0.0))  # Y = Lh Lhᵀ, ρ(XY) = λmax(Lhᵀ X Lh)
-    mu, U, _ = _syevd(Lh.T @ X @ Lh, compute_v=1)
-    rho = float(mu[-1])
+    rho, Lh, u = _rho_xy(X, ly, Vy)
     margins["rho"] = _rho_margin(gamma, rho)
     if math.isfinite(margins["rho"]) and fx is not None and fy is not None:
-        slopes.pending["rho"] = lambda: _rho_slope(fx, fy, X, Lh @ U[:, -1], rho, gamma)
+        slopes.pending["rho"] = lambda: _rho_slope(fx, fy, X, Lh @ u, rho, gamma)
     ok = rho < gamma**2
     return _GammaTest(gamma, ok, "" if ok else "rho", "" if ok else f"rho(XY) = {rho:.6g} >= gamma^2",
                       margins, slopes, X, Y, rho, (rx, ry))
