@@ -32,7 +32,10 @@ m = 1/λ is close to a Möbius function of t.  From the latest two tests of a
 condition, values and slopes fix κ, δ, ε and t*; the root without the drift term
 ε (value and slope of the newer test, value of the older) is the check, and the
 difference of the two roots is the uncertainty of the prediction.  The model
-covers, as δ → ∞, a linear margin.  Without slopes, the three-point Möbius and secant roots; with a
+covers, as δ → ∞, a linear margin.  The ρ margin has no such pole, but it bends
+sharply above a γ where the Hamiltonian of X or Y reaches the imaginary axis and
+its stabilizing solution has a square-root branch point: there the model
+m = a + c √(t − t_b) (``_branch_root``) is used when it fits the two tests better.  Without slopes, the three-point Möbius and secant roots; with a
 single test, Newton's step when it is short (always for ρ, whose margin is close
 to linear).  Conditions that held at the highest failed test are left out: their
 boundary lies below the bracket.  Safeguards: a bisection step (geometric mean)
@@ -117,6 +120,32 @@ def _two_slope_root(p, s0, q, s1):
     return root if math.isfinite(root) else None
 
 
+def _branch_root(p, s0, q, s1):
+    """Root of m = a + c √(t − t_b) (c > 0) from the values and slopes at p = (t0, m0) and
+    q = (t1, m1), with its uncertainty; None when the data do not fit the model.
+
+    The slopes fix the branch point: s = c / (2 √(t − t_b)), so with the lower point
+    (ta, sa) and the higher (tb, sb), sa > sb > 0, r = (sa/sb)² gives ta − t_b =
+    (tb − ta)/(r − 1) and c.  Each value then gives a (a < 0 for a root) and a root
+    t_b + (a/c)²: the root from the newer point is returned, the distance to the other
+    one is the uncertainty."""
+    (t0, m0), (t1, m1) = p[:2], q[:2]
+    (ta, ma, sa), (tb, mb, sb) = sorted([(t0, m0, s0), (t1, m1, s1)])
+    if not sa > sb > 0 or ta == tb:
+        return None
+    r = (sa / sb) ** 2
+    ua = (tb - ta) / (r - 1)
+    c = 2 * sa * math.sqrt(ua)
+    roots = {}
+    for t, m, u in ((ta, ma, ua), (tb, mb, r * ua)):
+        a = m - c * math.sqrt(u)
+        if not a < 0:
+            return None
+        roots[t] = ta - ua + (a / c) ** 2
+    root = roots[t0]
+    return (root, abs(root - roots[t1])) if math.isfinite(root) else None
+
+
 def _secant_root(p, q):
     """Root of the line through the (t, margin) points p and q; None if flat."""
     (x1, f1), (x2, f2) = p[:2], q[:2]
@@ -150,7 +179,8 @@ def _condition_roots(key, p):
 
     Two or more points: with both slopes, the root of ``_two_slope_root`` through the newest
     two, its distance to the Möbius root with the newest slope (``_hermite_mobius_root``)
-    being the uncertainty; with the newest slope only, that Möbius root, and the one with the
+    being the uncertainty (for ρ, the root of ``_branch_root`` instead when its own
+    uncertainty is smaller); with the newest slope only, that Möbius root, and the one with the
     second's slope for the uncertainty.  Without slopes, the three-point Möbius and the
     secant roots.  One point:
     Newton's step, for the ρ condition always (with slope 1, where ρ(XY) varies slowly, if
@@ -163,6 +193,9 @@ def _condition_roots(key, p):
             s1 = _slope(p[1][2], key)
             r4 = _two_slope_root(p[0], s0, p[1], s1) if math.isfinite(s1) else None
             if r4 is not None:
+                br = _branch_root(p[0], s0, p[1], s1) if key == "rho" else None
+                if br is not None and br[1] < abs(r4 - r0):
+                    return [br[0]], br[1]
                 return [r4], abs(r4 - r0)
             r1 = _hermite_mobius_root(p[1], s1, p[0])
             return [r0], (abs(r0 - r1) if r1 is not None else None)

@@ -79,6 +79,29 @@ def test_two_slope_root_is_exact_for_the_drifting_pole_model():
         assert gi._two_slope_root((t0, m0), s0, (t1, m1), s1) == pytest.approx(t_star, abs=1e-8)
 
 
+def branch_margin(t, t_b, a, c):
+    """(m, dm/dt) of m = a + c √(t − t_b): a margin bending sharply near a branch point t_b of X or
+    Y (the γ where their Hamiltonian reaches the imaginary axis)."""
+    u = t - t_b
+    return a + c * math.sqrt(u), c / (2 * math.sqrt(u))
+
+
+def test_branch_root_is_exact_for_the_square_root_model():
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        t_b, a, c = rng.normal(), -10 ** rng.uniform(-3, 0), 10 ** rng.uniform(-1, 1)
+        t0, t1 = t_b + 10 ** rng.uniform(-6, -1), t_b + 10 ** rng.uniform(-6, -1)
+        if abs(t1 - t0) < 1e-3 * (max(t0, t1) - t_b):  # nearly one point: the slopes do not fix t_b
+            continue
+        (m0, s0), (m1, s1) = branch_margin(t0, t_b, a, c), branch_margin(t1, t_b, a, c)
+        root, uncertainty = gi._branch_root((t0, m0), s0, (t1, m1), s1)
+        assert root == pytest.approx(t_b + (a / c) ** 2, abs=1e-9) and uncertainty < 1e-9
+    # Slopes growing with t (convex data), and a margin positive down to the branch point: no root.
+    assert gi._branch_root((0.0, -1.0), 1.0, (0.1, -0.8), 3.0) is None
+    (m0, s0), (m1, s1) = branch_margin(1e-4, 0.0, 0.5, 1.0), branch_margin(1e-2, 0.0, 0.5, 1.0)
+    assert gi._branch_root((1e-4, m0), s0, (1e-2, m1), s1) is None
+
+
 def test_mobius_root_is_exact_for_the_pole_model():
     pts = [(t, pole_margin(t, 0.3, 0.2, 7.0)[0]) for t in (0.31, 0.35, 0.29)]
     assert gi._mobius_root(pts) == pytest.approx(0.3, abs=1e-12)
