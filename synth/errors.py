@@ -49,7 +49,19 @@ class InfeasibleError(SynthError):
 
 class NumericalError(SynthError):
     """A numerical step lost accuracy (ill-conditioned transform, Hamiltonian
-    eigenvalues too close to the imaginary axis, ...)."""
+    eigenvalues too close to the imaginary axis, ...).
+
+    Parameters
+    ----------
+    message : str
+        Which step and by how much.
+    gamma_bracket : tuple of float, optional
+        The ``(lower, upper)`` bounds of γ_opt proved before the step failed, where known.
+    """
+
+    def __init__(self, message: str, gamma_bracket: tuple[float, float] | None = None):
+        self.gamma_bracket = gamma_bracket
+        super().__init__(message)
 
 
 class VerificationError(SynthError):

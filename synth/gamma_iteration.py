@@ -51,7 +51,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-__all__ = ["GammaSearchFailed", "gamma_iteration"]
+__all__ = ["GammaSearchFailed", "GammaUnresolved", "gamma_iteration"]
 
 GROWTH = 4.0  # largest factor between consecutive tests of the upward and downward searches
 SEARCH_SPAN = 1e12  # give up after γ grew by this factor beyond the start
@@ -64,6 +64,15 @@ _UP_PUSH = 0.05  # upward search: a test is placed this far (in log γ) beyond t
 class GammaSearchFailed(Exception):
     """No admissible γ up to the end of the search; ``bracket`` = (lo, hi) reached, hi = ∞ or an
     admissible γ beyond that end proved by a failed test (``_proved_bounds``)."""
+
+    def __init__(self, message, bracket):
+        super().__init__(message)
+        self.bracket = bracket
+
+
+class GammaUnresolved(Exception):
+    """An admissible γ was found, but γ_opt is not resolved to the tolerance because tests below it
+    could not be decided at working precision (``proved`` False); ``bracket`` = (lo, hi) proved."""
 
     def __init__(self, message, bracket):
         super().__init__(message)
@@ -316,14 +325,18 @@ def _proved_bounds(t, min_slopes):
 class _Bracket:
     """The tests so far, the bracket [lo, hi] they prove (``_proved_bounds``), the latest three
     (log γ, margin, test) with a finite margin per condition (newest first) and the highest
-    failed test."""
+    failed test.
+
+    A test whose outcome could not be decided (``proved`` False) counts as failed for the search
+    (so it is not repeated), but only ``lo_proved``, the lower end without those tests, is a bound
+    of γ_opt."""
 
     def __init__(self, test, lb, min_slopes):
         self.test, self.min_slopes = test, min_slopes
         self.tests: list = []
         self.points: dict = {}
-        self.top = None
-        self.lo, self.hi, self.lo_tested = lb, math.inf, False
+        self.top = self.undecided = None
+        self.lo, self.hi, self.lo_tested, self.lo_proved = lb, math.inf, False, lb
 
     def run(self, gamma):
         """Test γ and narrow the bracket; returns the test."""
@@ -340,6 +353,10 @@ class _Bracket:
         lower, upper = _proved_bounds(t, self.min_slopes)
         if lower > self.lo:
             self.lo, self.lo_tested = lower, True
+        if getattr(t, "proved", True):
+            self.lo_proved = max(self.lo_proved, lower)
+        else:
+            self.undecided = t
         self.hi = min(self.hi, upper)
         return t
 
@@ -378,7 +395,7 @@ def _lower_bracket(br):
         g /= GROWTH
         if not br.run(g).ok:
             return
-    br.lo = floor
+    br.lo = br.lo_proved = floor
 
 
 def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | None, rtol: float,
@@ -390,7 +407,8 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
     test : callable
         ``test(γ)`` returns an object with ``gamma``, ``ok``, ``failed`` (the
         condition that failed), ``reason``, and dicts ``margins`` and ``slopes``
-        (d margin / d log γ) keyed by condition.
+        (d margin / d log γ) keyed by condition; optionally ``proved`` (False
+        when a failure could not be decided at working precision).
     lb : float
         A lower bound of γ_opt (0 if none is known); it is tested only when the
         predictions fall below it.
@@ -416,6 +434,9 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
     ------
     GammaSearchFailed
         No admissible γ up to ``gamma_max`` (or SEARCH_SPAN · start).
+    GammaUnresolved
+        The bracket rests on tests that were not decided (``proved`` False):
+        the proved bracket is wider than ``rtol``.
 
     Examples
     --------
@@ -442,5 +463,9 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
     history: list = []
     while math.log(br.hi / br.lo) > tol_t:
         br.run(float(math.exp(_next_log_gamma(br, tol_t, history, min_slopes))))
+    if math.log(br.hi / br.lo_proved) > tol_t:
+        raise GammaUnresolved(f"gamma_opt lies in [{br.lo_proved:.9g}, {br.hi:.9g}], not resolved to rtol {rtol:g}: "
+                              f"the test at {br.undecided.gamma:.9g} and those up to {br.lo:.9g} could not be "
+                              f"decided at working precision ({br.undecided.reason})", (br.lo_proved, br.hi))
     opt = next((t for t in reversed(br.tests) if t.ok and t.gamma == br.hi), None)
     return opt, (float(br.lo), float(br.hi)), br.tests

@@ -95,7 +95,7 @@ from synth.augw import check_partition
 from synth.closedloop import lower_lft
 from synth.design import Design
 from synth.errors import DesignError, InfeasibleError, NumericalError, SynthError, VerificationError
-from synth.gamma_iteration import GammaSearchFailed, gamma_iteration
+from synth.gamma_iteration import GammaSearchFailed, GammaUnresolved, gamma_iteration
 
 __all__ = ["hinfsyn", "mixsyn"]
 
@@ -192,6 +192,7 @@ class _GammaTest:
     Y: np.ndarray | None = None
     rho: float = float("nan")
     RiGc: tuple = (None, None)  # R⁻¹Gc and R̃⁻¹Gc of the two Hamiltonians (``_hamiltonian``), where computed
+    proved: bool = True  # False: X or Y ⪰ 0 could not be decided at working precision (``_psd_test``, nan margin)
 
 
 def _plant_arrays(P, nmeas, ncon, name):
@@ -654,10 +655,11 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
         return _GammaTest(gamma, False, "hamiltonian", f"gamma <= the D11 bound {nz.d11_bound:.6g}", margins, slopes)
     X, _, _, fx, rx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
     if failed:
-        return _GammaTest(gamma, False, failed, why, margins, slopes, X)
+        return _GammaTest(gamma, False, failed, why, margins, slopes, X, proved=not math.isnan(margins.get(failed, 0)))
     Y, ly, Vy, fy, ry, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
     if failed:
-        return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y)
+        return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y,
+                          proved=not math.isnan(margins.get(failed, 0)))
     if nz.zero_x or nz.zero_y:
         margins["rho"] = math.inf
         return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0, (rx, ry))
@@ -836,9 +838,10 @@ def hinfsyn(P, nmeas: int, ncon: int, *, gamma_rtol: float = 1e-6, gamma_backoff
     InfeasibleError
         No admissible γ up to ``gamma_max`` (message lists violated assumptions).
     NumericalError
-        Ill-conditioned transforms, a singular controller formula, or X or Y
+        Ill-conditioned transforms, a singular controller formula, X or Y
         not resolved at working precision at the design γ (increase
-        ``gamma_backoff``).
+        ``gamma_backoff``), or below γ_opt so that γ_opt is not resolved to
+        ``gamma_rtol`` (``gamma_bracket`` holds the proved bracket).
     VerificationError
         The closed loop F_l(P, K) is unstable or its H∞ norm exceeds γ.
 
@@ -864,6 +867,9 @@ def hinfsyn(P, nmeas: int, ncon: int, *, gamma_rtol: float = 1e-6, gamma_backoff
         why = _explain(control.ss(*plant), nmeas, ncon)
         raise InfeasibleError(f"design '{name}': {exc}" + (f"; violated assumptions: {why}" if why else ""),
                               gamma_bracket=exc.bracket) from None
+    except GammaUnresolved as exc:
+        raise NumericalError(f"design '{name}': {exc}; loosen gamma_rtol or rescale the plant",
+                             gamma_bracket=exc.bracket) from None
     hn, max_re = _verify(plant, nmeas, ncon, K, gamma)
     diag.update(closed_loop_norm=hn.value, closed_loop_peak_rad_s=hn.peak_rad_s,
                 closed_loop_max_real_pole=max_re, verify_tol=float(_VERIFY_TOL))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import synth.gamma_iteration as gi
-from synth.gamma_iteration import GammaSearchFailed, gamma_iteration
+from synth.gamma_iteration import GammaSearchFailed, GammaUnresolved, gamma_iteration
 
 
 def test_doctests():
@@ -166,3 +166,30 @@ def test_gamma_max():
         gamma_iteration(pole_test(5.0), 3.0, 6.0, 2.0, 1e-6)
     _, (lo, hi), _ = gamma_iteration(pole_test(5.0), 1.0, 1.5, 100.0, 1e-6)
     assert lo < 5.0 <= hi
+
+
+def undecided_test(g_star, band):
+    """pole_test, except that failures in (band[0], band[1]) are undecided (``proved`` False, nan
+    margin), as X ⪰ 0 is when X is unbounded at working precision."""
+    inner = pole_test(g_star)
+
+    def test(g):
+        t = inner(g)
+        if not t.ok and band[0] < g < band[1]:
+            t.margins, t.slopes = {"X": math.nan}, {}
+        t.proved = t.ok or not band[0] < g < band[1]
+        return t
+    return test
+
+
+def test_undecided_tests_do_not_prove_a_lower_bound():
+    # Undecided failures just below gamma* = 2: the search counts them as failures, but the bracket
+    # it can prove is [1.5, hi], wider than rtol, and that is what it reports.
+    with pytest.raises(GammaUnresolved) as err:
+        gamma_iteration(undecided_test(2.0, (1.5, 2.0)), 1.0, 3.0, None, 1e-6)
+    lo, hi = err.value.bracket
+    assert lo <= 1.5 and 2.0 <= hi <= 2.0 * (1 + 1e-6)
+    # Undecided failures further below, under a decided one: the bracket is proved as before.
+    _, (lo, hi), tests = gamma_iteration(undecided_test(2.0, (1.0, 1.9)), 1.0, 3.0, None, 1e-6)
+    assert lo < 2.0 <= hi and hi / lo - 1 <= 1e-6
+    assert any(not t.proved for t in tests)  # the search did meet one (at 1.73)

@@ -31,7 +31,8 @@ import scipy.linalg
 import synth.hinf_riccati as hr
 from synth.augw import augw
 from specs.weights import makeweight
-from synth.errors import DesignError, InfeasibleError
+from synth.errors import DesignError, InfeasibleError, NumericalError
+from synth.gamma_iteration import GammaUnresolved
 from synth.hinf_riccati import hinfsyn, mixsyn
 from synth.norms import hinfnorm
 
@@ -316,15 +317,22 @@ def test_stiff_x_limited_problem_gamma_opt_is_not_below_the_infimum():
     # random_mixsyn_problem(289): Hamiltonian gap 0.024 against a norm of 1e5 and ||X|| ~ 1.5e8/(gamma -
     # gamma_X): the sign of X's largest eigenvalue is not resolved in double precision within ~3 % of
     # gamma_opt.  40-digit oracle: X has a negative eigenvalue at gamma = 189.2 and X >= 0 at 189.3.
-    # Without the resolution test of _psd_test the iteration reported 188.58 (below the infimum);
-    # with it, a conservative 196.4.  SLICOT's controllers fail there too (closed-loop norm > gamma).
+    # Without the resolution test of _psd_test the iteration reported 188.58 (below the infimum).
+    # With it, the tests up to ~196 are undecided; counting them as failures made the iteration
+    # report a gamma_opt of 196.2 (3.6 % high) as if resolved to 1e-6.  Now the bracket proved
+    # without them is reported, as a named error.  SLICOT's controllers fail there too
+    # (closed-loop norm > gamma).
     gp, p = random_mixsyn_problem(289)
     plant = hr._plant_arrays(gp.P, p, p, "x")
     nz = hr._normalize_d12_d21(*plant, p, p, "x")
     lb, start, _ = hr._gamma_lower_bound(nz)
-    gamma_opt = hr._gamma_iteration(nz, lb, start, None, 1e-6)[1][1]
-    assert gamma_opt >= 189.2
-    assert gamma_opt <= 1.1 * 189.3  # conservative, not useless
+    with pytest.raises(GammaUnresolved) as err:
+        hr._gamma_iteration(nz, lb, start, None, 1e-6)
+    lo, hi = err.value.bracket
+    assert lo <= 189.2 and 189.3 <= hi <= 1.1 * 189.3  # contains the infimum; the admissible end is useful
+    with pytest.raises(NumericalError, match="not resolved to rtol") as err:
+        hr.hinfsyn(gp, p, p)
+    assert err.value.gamma_bracket == (lo, hi)
 
 
 def test_balance_states_is_exact_and_reduces_the_hamiltonian_norm():
