@@ -36,8 +36,10 @@ covers, as δ → ∞, a linear margin.  The ρ margin has no such pole, but it 
 sharply above a γ where the Hamiltonian of X or Y reaches the imaginary axis and
 its stabilizing solution has a square-root branch point: there the model
 m = a + c √(t − t_b) (``_branch_root``) is used when it fits the two tests better.
-Without slopes, the three-point Möbius and secant roots; with a single test, Newton's step when it is short (always for ρ, whose margin is close
-to linear).  Conditions that held at the highest failed test are left out: their
+Without slopes, the three-point Möbius and secant roots; with a single test,
+Newton's step when it is short (always for ρ, whose margin is close to linear).
+A test that could not be decided (``proved`` False) counts as failed, but the
+reported bracket is the one proved without such tests.  Conditions that held at the highest failed test are left out: their
 boundary lies below the bracket.  Safeguards: a bisection step (geometric mean)
 replaces the prediction while predictions do not contract (each moves by at most
 half as much as the one before, Brent's rule) outside the final 64 tol; when
