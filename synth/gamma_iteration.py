@@ -29,23 +29,23 @@ Bounds (``_proved_bounds``): a failed test proves γ_opt ≥ γ, a passing one
 Prediction (``_hermite_mobius_root``, ``_two_slope_root``): an eigenvalue passing
 through infinity at t* behaves as λ = κ/(t − t*) + δ + ε (t − t*), i.e. the margin
 m = 1/λ is close to a Möbius function of t.  From the latest two tests of a
-condition, values and slopes fix κ, δ, ε and t*; the root without the drift term
-ε (value and slope of the newer test, value of the older) is the check, and the
-difference of the two roots is the uncertainty of the prediction.  The model
-covers, as δ → ∞, a linear margin.  The ρ margin has no such pole, but it bends
-sharply above a γ where the Hamiltonian of X or Y reaches the imaginary axis and
-its stabilizing solution has a square-root branch point: there the model
-m = a + c √(t − t_b) (``_branch_root``) is used when it fits the two tests better.
-Without slopes, the three-point Möbius and secant roots; with a single test,
-Newton's step when it is short (always for ρ, whose margin is close to linear).
-A test that could not be decided (``proved`` False) counts as failed, but the
-reported bracket is the one proved without such tests.  Conditions that held at the highest failed test are left out: their
-boundary lies below the bracket.  Safeguards: a bisection step (geometric mean)
-replaces the prediction while predictions do not contract (each moves by at most
-half as much as the one before, Brent's rule) outside the final 64 tol; when
-every prediction lies below a lower bound that no test has confirmed, that bound
-is tested first (Parrott bounds are often attained).  The worst case is
-therefore bisection.
+condition, values and slopes fix κ, δ, ε and t*; the root without the drift term ε
+(value and slope of the newer test, value of the older) is the check, and the
+difference of the two roots is the uncertainty of the prediction.  The model covers,
+as δ → ∞, a linear margin.  The ρ margin has no such pole, but it bends sharply
+above a γ where the Hamiltonian of X or Y reaches the imaginary axis and its
+stabilizing solution has a square-root branch point: there the model
+m = a + c √(t − t_b) (``_branch_root``) is used when it fits the two tests better.  Without slopes,
+the three-point Möbius and secant roots; with a single test, Newton's step when it
+is short (always for ρ, whose margin is close to linear).  A test that could not be
+decided (``proved`` False) counts as failed, but the reported bracket is the one
+proved without such tests.  Conditions that held at the highest failed test are left
+out: their boundary lies below the bracket.  Safeguards: a bisection step (geometric
+mean) replaces the prediction while predictions do not contract (each moves by at
+most half as much as the one before, Brent's rule) outside the final 64 tol; when
+every prediction lies below a lower bound that no test has confirmed, that bound is
+tested first (Parrott bounds are often attained).  The worst case is therefore
+bisection.
 """
 
 from __future__ import annotations
