@@ -91,6 +91,7 @@ import control
 import numpy as np
 from scipy.linalg import lapack
 
+from synth import riccati_kernel as rk
 from synth.augw import check_partition
 from synth.closedloop import lower_lft
 from synth.design import Design
@@ -110,13 +111,10 @@ _FINITE = 10.0  # X ⪰ 0 test: the largest eigenvalue of X must be resolved to 
 
 # Direct LAPACK (f2py) calls: the γ-tests run on small matrices, where the per-call checks and
 # conversions of numpy.linalg / scipy.linalg would cost more than the factorizations themselves.
-_gees, _trsen, _gesv, _syevd = lapack.dgees, lapack.dtrsen, lapack.dgesv, lapack.dsyevd
+# The Riccati solutions of the γ-tests are computed by the compiled synth.riccati_kernel.
+_gesv, _syevd = lapack.dgesv, lapack.dsyevd
 _gesdd, _geev, _getrf, _getrs, _gecon = lapack.dgesdd, lapack.dgeev, lapack.dgetrf, lapack.dgetrs, lapack.dgecon
-_lange, _gebal, _trsyl = lapack.dlange, lapack.dgebal, lapack.dtrsyl
-
-
-def _noop_select(re, im):  # dgees needs a callback even when not sorting
-    return False
+_lange, _gebal = lapack.dlange, lapack.dgebal
 
 
 def _svd(M):
@@ -389,10 +387,9 @@ def _h2_bound(nz: _Normalized) -> float:
 def _rho_xy(X, ly, Vy):
     """ρ(XY) for X ⪰ 0 and Y = Vy diag(ly) Vyᵀ ⪰ 0: with Y = Lh Lhᵀ, Lh = Vy diag(√ly) (ly clipped
     at 0), ρ(XY) = λmax(Lhᵀ X Lh), a symmetric eigenproblem.  Returns (ρ, Lh, u), u the unit top
-    eigenvector of Lhᵀ X Lh (Lh u is a right eigenvector of YX, ``_admissible``)."""
-    Lh = Vy * np.sqrt(np.maximum(ly, 0.0))
-    mu, U, _ = _syevd(Lh.T @ X @ Lh, compute_v=1)
-    return float(mu[-1]), Lh, U[:, -1]
+    eigenvector of Lhᵀ X Lh (Lh u is a right eigenvector of YX, ``_admissible``); computed by
+    :func:`synth.riccati_kernel.rho_xy`."""
+    return rk.rho_xy(X, ly, Vy)
 
 
 def _gamma_lower_bound(nz: _Normalized):
@@ -440,31 +437,12 @@ def _graph_basis_solution(H, balance, h1=None):
     Returns (X symmetrized, min |Re λ(H)|, reason, basis) with basis = (T11, [Z11; Z21], LU
     factors and pivots of Z11ᵀ): H [Z11; Z21] = [Z11; Z21] T11.  X is None when H has an eigenvalue
     with |Re λ| ≤ 100 (2n) ε ‖H‖₁ (the backward error of the Schur form: the stable and
-    antistable halves cannot be separated) or Z11 is singular."""
-    n = H.shape[0] // 2
-    if balance:
-        H, _, _, scale, info = _gebal(H, scale=1, permute=0)
-        if info != 0:
-            return None, 0.0, "balancing failed", None
-        h1 = None
-    T, _, wr, _, Z, _, info = _gees(_noop_select, H, sort_t=0)
-    if info != 0:
-        return None, 0.0, "Schur decomposition failed", None
-    gap = float(np.abs(wr).min())
-    if gap <= 200 * n * _EPS * (_lange("1", H) if h1 is None else h1):
-        return None, gap, "Hamiltonian has eigenvalues on the imaginary axis", None
-    T, Z, _, _, m, _, _, info = _trsen(wr < 0, T, Z, job="N", overwrite_t=1, overwrite_q=1)
-    if m != n:
-        return None, gap, "Hamiltonian has no n-dimensional stable subspace", None
-    if info != 0:
-        return None, gap, "reordering of the Schur form failed", None
-    if balance:
-        Z = scale[:, None] * Z
-    lu, piv, X, info = _gesv(Z[:n, :n].T, Z[n:, :n].T)
-    X = 0.5 * (X + X.T)
-    if info != 0 or not math.isfinite(X.sum()):
-        return None, gap, "the stable subspace is not a graph (Z11 singular)", None
-    return X, gap, "", (T[:n, :n], Z[:, :n], lu, piv)
+    antistable halves cannot be separated) or Z11 is singular.  Computed by
+    :func:`synth.riccati_kernel.graph_solution`."""
+    status, X, gap, T11, Z1, lu, piv = rk.graph_solution(H, _lange("1", H) if h1 is None else h1, balance)
+    if status != rk.OK:
+        return None, gap, rk.REASONS[status], None
+    return X, gap, "", (T11, Z1, lu, piv)
 
 
 def _stable_subspace_solution(H):
@@ -482,26 +460,17 @@ def _stable_subspace_solution(H):
     (backward error of the Schur form over the gap between stable and antistable eigenvalues),
     and basis as returned by ``_graph_basis_solution`` (the similarity is diagonal, so the
     closed-loop matrix A_cl = Ah − Gh X = Z11 T11 Z11⁻¹ is that of H, not only of H̃).
+    Computed by :func:`synth.riccati_kernel.stable_solution`; ``_riccati_condition`` calls
+    :func:`synth.riccati_kernel.riccati_solution`, which also forms H(γ) and decomposes X.
     """
-    n = H.shape[0] // 2
-    q, g, h1 = _lange("1", H[n:, :n]), _lange("1", H[:n, n:]), _lange("1", H)
-    sigma = 1.0
-    if min(q, g) > _SQRT_EPS * h1:  # a block at round-off level (zero in exact arithmetic) is not scaled up
-        sigma = 2.0 ** round(0.5 * math.log2(q / g))
-        if sigma != 1.0:
-            H[:n, n:] *= sigma
-            H[n:, :n] /= sigma
-            h1 = _lange("1", H)
-    X, gap, why, basis = _graph_basis_solution(H, balance=False, h1=h1)
-    if X is None:
-        return None, None, None, why
-    if sigma != 1.0:
-        X *= sigma
-    return X, (sigma, _EPS * h1 / (2 * gap), H), basis, ""
+    status, X, sigma, delta, T11, Z1, lu, piv = rk.stable_solution(H)
+    if status != rk.OK:
+        return None, None, None, rk.REASONS[status]
+    return X, (sigma, delta, H), (T11, Z1, lu, piv), ""
 
 
-def _psd_test(X, check, vectors):
-    """X ⪰ 0 test and its margin: (ok, margin, eigenvalues of X, eigenvectors or None, detail).
+def _psd_test(lam, check):
+    """X ⪰ 0 test and its margin, from the ascending eigenvalues ``lam`` of X: (ok, margin, detail).
 
     As γ decreases the stabilizing solution grows (it is nonincreasing in γ) and loses
     definiteness only by an eigenvalue passing through +∞ and returning from −∞; eigenvalues
@@ -523,24 +492,22 @@ def _psd_test(X, check, vectors):
     Margin (in X, not X̃, so that its unit does not change with γ): 1/λ_max > 0 where X passes
     (∞ for X = 0), 1/λ_min < 0 where it fails (continuous through λ = ±∞ and, with
     λ ≈ c/(γ − γ_X), nearly linear in γ); nan (no information) where X is unbounded at working
-    precision.  The eigenvectors (``vectors``) are returned whether X passes or fails."""
+    precision or its eigenvalues could not be computed (``lam`` nan)."""
     sigma, delta, Hs = check
-    lam, V, info = _syevd(X, compute_v=int(vectors))
-    if info != 0:
-        return False, np.nan, lam, None, "eigenvalues could not be computed"
-    V = V if vectors else None
+    if not math.isfinite(lam[0]):
+        return False, np.nan, "eigenvalues could not be computed"
     lo, hi = lam[0] / sigma, lam[-1] / sigma
     if lo < -_SQRT_EPS * (1.0 + max(abs(lo), abs(hi))):
-        return False, 1.0 / lam[0], lam, V, f"lambda_min = {lam[0]:.3g}"
+        return False, 1.0 / lam[0], f"lambda_min = {lam[0]:.3g}"
     if _FINITE * delta * hi >= 1.0:
         X2, _, why, _ = _graph_basis_solution(Hs, balance=True)
-        lam2 = _syevd(X2, compute_v=0)[0] if X2 is not None else None
+        lam2 = rk.symmetric_eigen(X2)[1] if X2 is not None else None
         if lam2 is None or lam2[0] < -_SQRT_EPS * (1.0 + max(abs(lam2[0]), abs(lam2[-1]))) \
                 or abs(lam2[-1] - hi) * _FINITE > hi:
             found = f"{lam2[-1] * sigma:.3g}" if lam2 is not None else why
-            return False, np.nan, lam, None, (f"unbounded at working precision: lambda_max = {lam[-1]:.3g}, "
-                                              f"{found} from the balanced Hamiltonian")
-    return True, (1.0 / lam[-1] if hi > 0 else np.inf), lam, V, ""
+            return False, np.nan, (f"unbounded at working precision: lambda_max = {lam[-1]:.3g}, "
+                                   f"{found} from the balanced Hamiltonian")
+    return True, (1.0 / lam[-1] if hi > 0 else np.inf), ""
 
 
 def _derivative_form(basis, sigma, RiGc, k, gamma):
@@ -555,24 +522,16 @@ def _derivative_form(basis, sigma, RiGc, k, gamma):
     Hamiltonian (``basis``), A_cl = Z11 T11 Z11⁻¹ and X Z11 = σ Z21, so F_w Z11 =
     R⁻¹Gc[:k] [Z11; σ Z21], and W = Z11ᵀ X′ Z11 / c, c = 2γ, solves the quasi-triangular
     T11ᵀ W + W T11 = (F_w Z11)ᵀ (F_w Z11) (LAPACK dtrsyl: no further factorization).
-    None if dtrsyl fails."""
+    None if dtrsyl fails.  Computed by :func:`synth.riccati_kernel.derivative_form`."""
     T11, Z1, lu, piv = basis
-    n = T11.shape[0]
-    if sigma != 1.0:
-        Z1 = Z1.copy()
-        Z1[n:] *= sigma
-    FZ = RiGc[:k] @ Z1
-    W, scale, info = _trsyl(T11, T11, FZ.T @ FZ, trana="T")
-    if info < 0 or not scale > 0:
-        return None
-    return W, 2.0 * gamma / scale, lu, piv
+    ok, W, c = rk.derivative_form(T11, Z1, sigma, RiGc, k, gamma)
+    return (W, c, lu, piv) if ok else None
 
 
 def _quadratic(form, a):
-    """aᵀ X′ a for the derivative form of ``_derivative_form``: c wᵀ W w with Z11 w = a."""
-    W, c, lu, piv = form
-    w = _getrs(lu, piv, a, trans=1)[0]
-    return c * float(w @ W @ w)
+    """aᵀ X′ a for the derivative form of ``_derivative_form``: c wᵀ W w with Z11 w = a
+    (:func:`synth.riccati_kernel.quadratic`)."""
+    return rk.quadratic(*form, np.ascontiguousarray(a, dtype=float))
 
 
 class _Slopes(dict):
@@ -624,17 +583,15 @@ def _riccati_condition(nz: _Normalized, which: str, gamma: float, margins: dict,
         n = nz.A.shape[0]
         margins[which] = math.inf
         return np.zeros((n, n)), np.zeros(n), np.eye(n), None, None, "", ""
-    try:
-        H, RiGc = _hamiltonian(*ham, gamma)
-    except NumericalError as exc:  # γ at the D11 bound: R(γ) singular, not admissible
-        return None, None, None, None, None, "hamiltonian", str(exc)
-    X, check, basis, why = _stable_subspace_solution(H)
-    if X is None:
-        return None, None, None, None, RiGc, "hamiltonian", f"{which}: {why}"
-    ok, margins[which], lam, V, why = _psd_test(X, check, vectors=True)
+    status, X, RiGc, Hs, sigma, delta, T11, Z1, lu, piv, lam, V = rk.riccati_solution(*ham, gamma)
+    if status == rk.R_SINGULAR:  # γ at the D11 bound: not admissible
+        return None, None, None, None, None, "hamiltonian", rk.REASONS[status]
+    if status != rk.OK:
+        return None, None, None, None, RiGc, "hamiltonian", f"{which}: {rk.REASONS[status]}"
+    ok, margins[which], why = _psd_test(lam, (sigma, delta, Hs))
     form = None
-    if V is not None:
-        form = functools.cache(functools.partial(_derivative_form, basis, check[0], RiGc, k, gamma))
+    if math.isfinite(lam[0]):
+        form = functools.cache(functools.partial(_derivative_form, (T11, Z1, lu, piv), sigma, RiGc, k, gamma))
         if math.isfinite(margins[which]):
             i = -1 if ok else 0
             slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)

@@ -356,11 +356,11 @@ def test_psd_test_resolution_of_the_largest_eigenvalue():
     X = np.diag([1.0, 1e6])
     H = np.block([[-np.eye(2), -np.eye(2)], [-(X @ X + 2 * X), np.eye(2)]])
     delta = 1.0 / (hr._FINITE * 1e6)  # exactly at the resolution limit: the second opinion decides
-    ok, margin, *_ = hr._psd_test(X, (1.0, delta, H.copy()), False)
+    ok, margin, _ = hr._psd_test(np.diag(X), (1.0, delta, H.copy()))
     assert ok and margin == pytest.approx(1e-6)
-    ok, margin, *_, why = hr._psd_test(np.diag([1.0, 1e12]), (1.0, delta, H.copy()), False)
+    ok, margin, why = hr._psd_test(np.array([1.0, 1e12]), (1.0, delta, H.copy()))
     assert not ok and "unbounded at working precision" in why and np.isnan(margin)
-    ok, *_ = hr._psd_test(np.diag([1.0, 1e12]), (1.0, 0.0, H.copy()), False)  # resolved: no second opinion
+    ok, *_ = hr._psd_test(np.array([1.0, 1e12]), (1.0, 0.0, H.copy()))  # resolved: no second opinion
     assert ok
 
 

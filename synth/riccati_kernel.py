@@ -1,0 +1,294 @@
+"""Compiled core of the Riccati γ-test: the stabilizing solution of one Hamiltonian (numba).
+
+The γ-iteration of :mod:`synth.hinf_riccati` solves two Riccati equations per γ on small
+matrices (2n × 2n Hamiltonians, n ≈ 3-10).  There the LAPACK work is a few microseconds
+and the per-call overhead of the Python wrappers (argument checks, conversions, one
+temporary per operation) is three times as much.  This module runs the whole sequence of
+one solution — R(γ)⁻¹Gc, the Hamiltonian, its scaling, the ordered real Schur form, the
+graph basis and the eigen-decomposition of X — as one compiled function, calling LAPACK
+through the pointers scipy exports (``scipy.linalg.cython_lapack``).  The LAPACK symbols
+are bound by name, so the compiled code is cached on disk (numba ``cache=True``) and
+later processes load it instead of compiling.
+
+Every function returns a status code (``OK`` or one of the failures listed in
+``REASONS``) with its results; the Python side turns a failure into a reason.  The
+algorithms are those documented in :mod:`synth.hinf_riccati` (``_stable_subspace_solution``,
+``_graph_basis_solution``); this module only executes them.
+
+Examples
+--------
+X = 1 solves the Riccati equation of H = [[-1, -1], [-3, 1]] (−2X − X² + 3 = 0):
+
+>>> import numpy as np
+>>> from synth.riccati_kernel import OK, graph_solution
+>>> status, X, gap, *_ = graph_solution(np.array([[-1.0, -1.0], [-3.0, 1.0]]), 4.0, False)
+>>> status == OK, round(float(X[0, 0]), 12), round(gap, 12)
+(True, 1.0, 2.0)
+"""
+
+from __future__ import annotations
+
+import llvmlite.binding as llvm
+import numpy as np
+from numba import njit, types
+from numba.extending import get_cython_function_address
+
+__all__ = ["OK", "REASONS", "derivative_form", "graph_solution", "quadratic", "rho_xy", "riccati_solution",
+           "stable_solution", "symmetric_eigen"]
+
+OK = 0
+BALANCING, SCHUR, IMAGINARY_AXIS, NO_STABLE_SUBSPACE, REORDERING, NOT_A_GRAPH, R_SINGULAR = range(1, 8)
+#: Failure statuses and their reasons (the texts of :mod:`synth.hinf_riccati`).
+REASONS = {
+    BALANCING: "balancing failed",
+    SCHUR: "Schur decomposition failed",
+    IMAGINARY_AXIS: "Hamiltonian has eigenvalues on the imaginary axis",
+    NO_STABLE_SUBSPACE: "Hamiltonian has no n-dimensional stable subspace",
+    REORDERING: "reordering of the Schur form failed",
+    NOT_A_GRAPH: "the stable subspace is not a graph (Z11 singular)",
+    R_SINGULAR: "R(gamma) is singular: gamma is at the D11 admissibility bound",
+}
+
+_EPS = float(np.finfo(float).eps)
+_SQRT_EPS = float(np.sqrt(_EPS))
+
+
+def _lapack(name, nargs):
+    """LAPACK routine ``name`` (all arguments by pointer), bound by a symbol name of its own so
+    that cached machine code finds it again in a later process."""
+    symbol = f"synth_riccati_{name}"
+    llvm.add_symbol(symbol, get_cython_function_address("scipy.linalg.cython_lapack", name))
+    return types.ExternalFunction(symbol, types.void(*[types.voidptr] * nargs))
+
+
+_dgees = _lapack("dgees", 15)
+_dtrsen = _lapack("dtrsen", 18)
+_dgesv = _lapack("dgesv", 8)
+_dsyevd = _lapack("dsyevd", 11)
+_dgebal = _lapack("dgebal", 8)
+_dtrsyl = _lapack("dtrsyl", 13)
+_dgetrs = _lapack("dgetrs", 9)
+
+
+@njit(cache=True)
+def _ints(*values):
+    """Fortran INTEGER arguments (int32 array)."""
+    out = np.empty(len(values), np.int32)
+    for i, v in enumerate(values):
+        out[i] = v
+    return out
+
+
+@njit(cache=True)
+def _chars(text):
+    """Fortran CHARACTER arguments, one byte each."""
+    out = np.empty(len(text), np.uint8)
+    for i in range(len(text)):
+        out[i] = ord(text[i])
+    return out
+
+
+@njit(cache=True)
+def _norm1(M):
+    """1-norm (largest absolute column sum)."""
+    best = 0.0
+    for j in range(M.shape[1]):
+        s = 0.0
+        for i in range(M.shape[0]):
+            s += abs(M[i, j])
+        best = max(best, s)
+    return best
+
+
+@njit(cache=True)
+def _solve(A, B):
+    """LAPACK dgesv: (info, LU factors of A, 0-based pivots, A⁻¹B); A and B are not modified."""
+    lu, X = np.asfortranarray(A.copy()), np.asfortranarray(B.copy())
+    n = A.shape[0]
+    piv = np.empty(n, np.int32)
+    iv = _ints(n, X.shape[1], 0)
+    _dgesv(iv[0:].ctypes, iv[1:].ctypes, lu.ctypes, iv[0:].ctypes, piv.ctypes, X.ctypes, iv[0:].ctypes,
+           iv[2:].ctypes)
+    return iv[2], np.ascontiguousarray(lu), (piv - 1).astype(np.int32), X
+
+
+@njit(cache=True)
+def _schur(H):
+    """LAPACK dgees (no sorting): (info, T, Z, real parts of the eigenvalues); H is not modified."""
+    n = H.shape[0]
+    T = np.asfortranarray(H.copy())
+    Z = np.empty((n, n)).T
+    wr, wi, work, bwork = np.empty(n), np.empty(n), np.empty(8 * n), np.empty(n, np.int32)
+    c = _chars("VN")
+    iv = _ints(n, 0, 8 * n, 0)  # n, sdim, lwork, info
+    _dgees(c[0:].ctypes, c[1:].ctypes, c.ctypes, iv[0:].ctypes, T.ctypes, iv[0:].ctypes, iv[1:].ctypes,
+           wr.ctypes, wi.ctypes, Z.ctypes, iv[0:].ctypes, work.ctypes, iv[2:].ctypes, bwork.ctypes, iv[3:].ctypes)
+    return iv[3], T, Z, wr, wi
+
+
+@njit(cache=True)
+def _reorder_stable(T, Z, wr, wi):
+    """LAPACK dtrsen: move the eigenvalues with Re λ < 0 to the top of T (T, Z updated);
+    returns (info, number of them)."""
+    n = T.shape[0]
+    select = np.empty(n, np.int32)
+    for i in range(n):
+        select[i] = 1 if wr[i] < 0 else 0
+    s, work, iwork = np.empty(2), np.empty(max(1, n)), np.empty(1, np.int32)
+    c = _chars("NV")
+    iv = _ints(n, 0, max(1, n), 1, 0)  # n, m, lwork, liwork, info
+    _dtrsen(c[0:].ctypes, c[1:].ctypes, select.ctypes, iv[0:].ctypes, T.ctypes, iv[0:].ctypes, Z.ctypes,
+            iv[0:].ctypes, wr.ctypes, wi.ctypes, iv[1:].ctypes, s[0:].ctypes, s[1:].ctypes, work.ctypes,
+            iv[2:].ctypes, iwork.ctypes, iv[3:].ctypes, iv[4:].ctypes)
+    return iv[4], iv[1]
+
+
+@njit(cache=True)
+def _balance(H):
+    """LAPACK dgebal, scaling only: (info, D⁻¹ H D, diag(D))."""
+    n = H.shape[0]
+    Hb = np.asfortranarray(H.copy())
+    scale = np.empty(n)
+    c = _chars("S")
+    iv = _ints(n, 0, 0, 0)  # n, ilo, ihi, info
+    _dgebal(c.ctypes, iv[0:].ctypes, Hb.ctypes, iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes, scale.ctypes,
+            iv[3:].ctypes)
+    return iv[3], Hb, scale
+
+
+@njit(cache=True)
+def symmetric_eigen(X):
+    """LAPACK dsyevd: (info, ascending eigenvalues, orthonormal eigenvectors) of symmetric X."""
+    n = X.shape[0]
+    V = np.asfortranarray(X.copy())
+    w = np.empty(n)
+    lwork, liwork = 1 + 6 * n + 2 * n * n, 3 + 5 * n
+    work, iwork = np.empty(lwork), np.empty(liwork, np.int32)
+    c = _chars("VL")
+    iv = _ints(n, lwork, liwork, 0)
+    _dsyevd(c[0:].ctypes, c[1:].ctypes, iv[0:].ctypes, V.ctypes, iv[0:].ctypes, w.ctypes, work.ctypes,
+            iv[1:].ctypes, iwork.ctypes, iv[2:].ctypes, iv[3:].ctypes)
+    return iv[3], w, V
+
+
+@njit(cache=True)
+def graph_solution(H, h1, balance):
+    """X = Z21 Z11⁻¹ from the stable invariant subspace [Z11; Z21] of H (``_graph_basis_solution``
+    of :mod:`synth.hinf_riccati`); h1 = ‖H‖₁ (recomputed after balancing).
+
+    Returns (status, X, min |Re λ(H)|, T11, [Z11; Z21], LU factors and 0-based pivots of Z11ᵀ)."""
+    n2 = H.shape[0]
+    n = n2 // 2
+    empty = np.empty((0, 0))
+    scale = np.ones(n2)
+    Hw = np.asfortranarray(H.copy())
+    if balance:
+        info, Hw, scale = _balance(H)
+        if info != 0:
+            return BALANCING, empty, 0.0, empty, empty, empty, np.empty(0, np.int32)
+        h1 = _norm1(Hw)
+    info, T, Z, wr, wi = _schur(Hw)
+    if info != 0:
+        return SCHUR, empty, 0.0, empty, empty, empty, np.empty(0, np.int32)
+    gap = np.abs(wr).min()
+    if gap <= 200 * n * _EPS * h1:
+        return IMAGINARY_AXIS, empty, gap, empty, empty, empty, np.empty(0, np.int32)
+    info, m = _reorder_stable(T, Z, wr, wi)
+    if m != n:
+        return NO_STABLE_SUBSPACE, empty, gap, empty, empty, empty, np.empty(0, np.int32)
+    if info != 0:
+        return REORDERING, empty, gap, empty, empty, empty, np.empty(0, np.int32)
+    Z1 = Z[:, :n].copy()
+    if balance:
+        for i in range(n2):
+            Z1[i] *= scale[i]
+    info, lu, piv, Xt = _solve(Z1[:n].T, Z1[n:].T)
+    X = 0.5 * (Xt + Xt.T)
+    if info != 0 or not np.isfinite(X.sum()):
+        return NOT_A_GRAPH, empty, gap, empty, empty, empty, np.empty(0, np.int32)
+    return OK, np.ascontiguousarray(X), gap, T[:n, :n].copy(), Z1, lu, piv
+
+
+@njit(cache=True)
+def stable_solution(H):
+    """Stabilizing solution of the Riccati equation of H with the off-diagonal blocks balanced by
+    σ = 2^round(½ log2(‖H21‖₁/‖H12‖₁)) (``_stable_subspace_solution``; H is scaled in place).
+
+    Returns (status, X, σ, δ, T11, [Z11; Z21], LU factors, pivots), δ = ε ‖H̃‖₁ / (2 min |Re λ|)."""
+    n = H.shape[0] // 2
+    q, g, h1 = _norm1(H[n:, :n]), _norm1(H[:n, n:]), _norm1(H)
+    sigma = 1.0
+    if min(q, g) > _SQRT_EPS * h1:  # a block at round-off level is not scaled up
+        sigma = 2.0 ** np.rint(0.5 * np.log2(q / g))
+        if sigma != 1.0:
+            H[:n, n:] *= sigma
+            H[n:, :n] /= sigma
+            h1 = _norm1(H)
+    status, X, gap, T11, Z1, lu, piv = graph_solution(H, h1, False)
+    if status != OK:
+        return status, X, sigma, 0.0, T11, Z1, lu, piv
+    return OK, X * sigma, sigma, _EPS * h1 / (2 * gap), T11, Z1, lu, piv
+
+
+@njit(cache=True)
+def riccati_solution(H0, Gb, Gc, R0, E, gamma):
+    """The Riccati solution of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E, and the eigen-decomposition
+    of X: (status, X, R⁻¹Gc, scaled H̃, σ, δ, T11, [Z11; Z21], LU factors, pivots, eigenvalues,
+    eigenvectors).  ``_riccati_condition`` of :mod:`synth.hinf_riccati` is the caller."""
+    empty, nopiv = np.empty((0, 0)), np.empty(0, np.int32)
+    info, _, _, RiGc = _solve(R0 - gamma**2 * E, Gc)
+    if info != 0:
+        return R_SINGULAR, empty, RiGc, empty, 1.0, 0.0, empty, empty, empty, nopiv, np.empty(0), empty
+    H = np.ascontiguousarray(H0 - Gb @ RiGc)
+    status, X, sigma, delta, T11, Z1, lu, piv = stable_solution(H)
+    if status != OK:
+        return status, X, RiGc, H, sigma, delta, T11, Z1, lu, piv, np.empty(0), empty
+    info, lam, V = symmetric_eigen(X)
+    if info != 0:
+        lam = np.full(X.shape[0], np.nan)
+    return OK, X, RiGc, H, sigma, delta, T11, Z1, lu, piv, lam, V
+
+
+@njit(cache=True)
+def derivative_form(T11, Z1, sigma, RiGc, k, gamma):
+    """W and c of dX/dγ (``_derivative_form`` of :mod:`synth.hinf_riccati`): W solves the
+    quasi-triangular T11ᵀ W + W T11 = (F_w Z11)ᵀ (F_w Z11), F_w Z11 = R⁻¹Gc[:k] [Z11; σ Z21]
+    (LAPACK dtrsyl), c = 2γ/scale.  Returns (ok, W, c)."""
+    n = T11.shape[0]
+    Zs = Z1.copy()
+    Zs[n:] *= sigma
+    FZ = np.ascontiguousarray(RiGc[:k]) @ Zs
+    W = np.asfortranarray(FZ.T @ FZ)
+    T = np.asfortranarray(T11.copy())
+    scale = np.empty(1)
+    c = _chars("TN")
+    iv = _ints(1, n, n, 0)  # isgn, m, n, info
+    _dtrsyl(c[0:].ctypes, c[1:].ctypes, iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes, T.ctypes, iv[1:].ctypes,
+            T.ctypes, iv[1:].ctypes, W.ctypes, iv[1:].ctypes, scale.ctypes, iv[3:].ctypes)
+    if iv[3] < 0 or not scale[0] > 0:
+        return False, np.ascontiguousarray(W), 0.0
+    return True, np.ascontiguousarray(W), 2.0 * gamma / scale[0]
+
+
+@njit(cache=True)
+def quadratic(W, c, lu, piv, a):
+    """aᵀ X′ a = c wᵀ W w with Z11 w = a (LAPACK dgetrs on the LU factors of Z11ᵀ, 0-based pivots)."""
+    n = W.shape[0]
+    w = np.asfortranarray(a.copy().reshape((n, 1)))
+    f = np.asfortranarray(lu)
+    ipiv = (piv + 1).astype(np.int32)
+    ch = _chars("T")
+    iv = _ints(n, 1, 0)
+    _dgetrs(ch.ctypes, iv[0:].ctypes, iv[1:].ctypes, f.ctypes, iv[0:].ctypes, ipiv.ctypes, w.ctypes, iv[0:].ctypes,
+            iv[2:].ctypes)
+    v = w[:, 0]
+    return c * (v @ (np.ascontiguousarray(W) @ v))
+
+
+@njit(cache=True)
+def rho_xy(X, ly, Vy):
+    """ρ(XY) = λmax(Lhᵀ X Lh), Lh = Vy diag(√max(ly, 0)) (``_rho_xy`` of :mod:`synth.hinf_riccati`):
+    (ρ, Lh, unit top eigenvector u of Lhᵀ X Lh)."""
+    Lh = np.ascontiguousarray(Vy) * np.sqrt(np.maximum(ly, 0.0))
+    _, mu, U = symmetric_eigen(Lh.T @ np.ascontiguousarray(X) @ Lh)
+    return mu[-1], Lh, np.ascontiguousarray(U[:, -1])
