@@ -53,7 +53,8 @@ Steps (each a helper named after it):
    that passes through infinity where X or Y loses definiteness, and
    log γ − ½ log ρ(XY); their slopes in log γ are computed when the search asks for
    them, from dX/dγ (a Lyapunov equation solved in the Schur basis the Riccati
-   solution came from, ``_derivative_form``) and first-order perturbation of ρ.
+   solution came from, :func:`synth.riccati_kernel.derivative_form`) and first-order
+   perturbation of ρ.
 4. ``_gamma_iteration``: :func:`synth.gamma_iteration.gamma_iteration` on these
    tests (upward search from 2·γ_lb, 1.5·γ_lb when the H2 bound is the largest,
    predictions of the root from the margins and slopes, Brent-type bisection
@@ -83,7 +84,6 @@ u = K e.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -177,7 +177,7 @@ class _GammaTest:
     continuous in γ across its boundary and nearly linear in log γ there
     (``_psd_test``: ±1/λ of X or Y; ``_rho_margin``: log γ − ½ log ρ(XY)), and
     ``slopes`` their derivatives d margin / d log γ where computed
-    (``_derivative_form``).  ``rho`` is ρ(XY) (nan when not evaluated).
+    (:func:`synth.riccati_kernel.derivative_form`).  ``rho`` is ρ(XY) (nan when not evaluated).
     """
 
     gamma: float
@@ -510,26 +510,9 @@ def _psd_test(lam, check):
     return True, (1.0 / lam[-1] if hi > 0 else np.inf), ""
 
 
-def _derivative_form(basis, sigma, RiGc, k, gamma):
-    """dX/dγ of the stabilizing solution X, as (W, c, LU factors of Z11ᵀ) for ``_quadratic``.
-
-    Differentiating the Riccati equation of H(γ) = H0 − Gb R(γ)⁻¹ Gc (``_hamiltonian``) at
-    its stabilizing solution gives the Lyapunov equation
-    A_clᵀ X′ + X′ A_cl = [−X I] H′(γ) [I; X] = 2γ F_wᵀ F_w, A_cl = Ah − Gh X,
-    because H′ = −2γ Gb R⁻¹ E R⁻¹ Gc and [−X I] Gb = −(Gc [I; X])ᵀ for both Hamiltonians;
-    F_w is the first k rows of F = −R⁻¹ Gc [I; X] (the worst-case disturbance gain), and
-    X′ ⪯ 0 (X is nonincreasing in γ).  With the stable basis [Z11; Z21] of the σ-scaled
-    Hamiltonian (``basis``), A_cl = Z11 T11 Z11⁻¹ and X Z11 = σ Z21, so F_w Z11 =
-    R⁻¹Gc[:k] [Z11; σ Z21], and W = Z11ᵀ X′ Z11 / c, c = 2γ, solves the quasi-triangular
-    T11ᵀ W + W T11 = (F_w Z11)ᵀ (F_w Z11) (LAPACK dtrsyl: no further factorization).
-    None if dtrsyl fails.  Computed by :func:`synth.riccati_kernel.derivative_form`."""
-    T11, Z1, lu, piv = basis
-    ok, W, c = rk.derivative_form(T11, Z1, sigma, RiGc, k, gamma)
-    return (W, c, lu, piv) if ok else None
-
-
 def _quadratic(form, a):
-    """aᵀ X′ a for the derivative form of ``_derivative_form``: c wᵀ W w with Z11 w = a
+    """aᵀ X′ a for the derivative form (W, c, LU factors of Z11ᵀ) of dX/dγ
+    (:func:`synth.riccati_kernel.derivative_form`): c wᵀ W w with Z11 w = a
     (:func:`synth.riccati_kernel.quadratic`)."""
     return rk.quadratic(*form, np.ascontiguousarray(a, dtype=float))
 
@@ -551,17 +534,13 @@ class _Slopes(dict):
 
 def _eigenvalue_slope(form, v, lam, gamma):
     """d(1/λ)/d log γ = −γ (vᵀ X′ v)/λ² of the eigenvalue λ of X with unit eigenvector v."""
-    f = form()
-    return math.nan if f is None else -gamma * _quadratic(f, v) / lam**2
+    return -gamma * _quadratic(form, v) / lam**2
 
 
 def _rho_slope(fx, fy, X, r, rho, gamma):
     """d/d log γ of log γ − ½ log ρ(XY): 1 − (γ/2ρ) dρ/dγ, dρ/dγ = (X r)ᵀ Y′ (X r)/ρ + rᵀ X′ r
     (``_admissible``)."""
-    f, g = fx(), fy()
-    if f is None or g is None:
-        return math.nan
-    return 1.0 - 0.5 * gamma * (_quadratic(g, X @ r) / rho + _quadratic(f, r)) / rho
+    return 1.0 - 0.5 * gamma * (_quadratic(fy, X @ r) / rho + _quadratic(fx, r)) / rho
 
 
 def _rho_margin(gamma, rho):
@@ -583,18 +562,16 @@ def _riccati_condition(nz: _Normalized, which: str, gamma: float, margins: dict,
         n = nz.A.shape[0]
         margins[which] = math.inf
         return np.zeros((n, n)), np.zeros(n), np.eye(n), None, None, "", ""
-    status, X, RiGc, Hs, sigma, delta, T11, Z1, lu, piv, lam, V = rk.riccati_solution(*ham, gamma)
+    status, X, RiGc, Hs, sigma, delta, lu, piv, lam, V, W, c = rk.riccati_solution(*ham, gamma, k)
     if status == rk.R_SINGULAR:  # γ at the D11 bound: not admissible
         return None, None, None, None, None, "hamiltonian", rk.REASONS[status]
     if status != rk.OK:
         return None, None, None, None, RiGc, "hamiltonian", f"{which}: {rk.REASONS[status]}"
     ok, margins[which], why = _psd_test(lam, (sigma, delta, Hs))
-    form = None
-    if math.isfinite(lam[0]):
-        form = functools.cache(functools.partial(_derivative_form, (T11, Z1, lu, piv), sigma, RiGc, k, gamma))
-        if math.isfinite(margins[which]):
-            i = -1 if ok else 0
-            slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)
+    form = (W, c, lu, piv) if math.isfinite(c) else None  # dX/dγ (synth.riccati_kernel.derivative_form)
+    if form is not None and math.isfinite(margins[which]):
+        i = -1 if ok else 0
+        slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)
     if not ok:
         return X, lam, V, form, RiGc, which, f"{which} is not positive semidefinite ({why})"
     return X, lam, V, form, RiGc, "", ""

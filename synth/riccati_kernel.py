@@ -231,29 +231,19 @@ def stable_solution(H):
 
 
 @njit(cache=True)
-def riccati_solution(H0, Gb, Gc, R0, E, gamma):
-    """The Riccati solution of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E, and the eigen-decomposition
-    of X: (status, X, R⁻¹Gc, scaled H̃, σ, δ, T11, [Z11; Z21], LU factors, pivots, eigenvalues,
-    eigenvectors).  ``_riccati_condition`` of :mod:`synth.hinf_riccati` is the caller."""
-    empty, nopiv = np.empty((0, 0)), np.empty(0, np.int32)
-    info, _, _, RiGc = _solve(R0 - gamma**2 * E, Gc)
-    if info != 0:
-        return R_SINGULAR, empty, RiGc, empty, 1.0, 0.0, empty, empty, empty, nopiv, np.empty(0), empty
-    H = np.ascontiguousarray(H0 - Gb @ RiGc)
-    status, X, sigma, delta, T11, Z1, lu, piv = stable_solution(H)
-    if status != OK:
-        return status, X, RiGc, H, sigma, delta, T11, Z1, lu, piv, np.empty(0), empty
-    info, lam, V = symmetric_eigen(X)
-    if info != 0:
-        lam = np.full(X.shape[0], np.nan)
-    return OK, X, RiGc, H, sigma, delta, T11, Z1, lu, piv, lam, V
-
-
-@njit(cache=True)
 def derivative_form(T11, Z1, sigma, RiGc, k, gamma):
-    """W and c of dX/dγ (``_derivative_form`` of :mod:`synth.hinf_riccati`): W solves the
-    quasi-triangular T11ᵀ W + W T11 = (F_w Z11)ᵀ (F_w Z11), F_w Z11 = R⁻¹Gc[:k] [Z11; σ Z21]
-    (LAPACK dtrsyl), c = 2γ/scale.  Returns (ok, W, c)."""
+    """dX/dγ of the stabilizing solution X as W and c: Z11ᵀ X′ Z11 = c W.  Returns (ok, W, c).
+
+    Differentiating the Riccati equation of H(γ) = H0 − Gb R(γ)⁻¹ Gc at its stabilizing
+    solution gives the Lyapunov equation
+    A_clᵀ X′ + X′ A_cl = [−X I] H′(γ) [I; X] = 2γ F_wᵀ F_w, A_cl = Ah − Gh X,
+    because H′ = −2γ Gb R⁻¹ E R⁻¹ Gc and [−X I] Gb = −(Gc [I; X])ᵀ for both Hamiltonians of
+    :mod:`synth.hinf_riccati`; F_w is the first k rows of F = −R⁻¹ Gc [I; X] (the worst-case
+    disturbance gain), and X′ ⪯ 0 (X is nonincreasing in γ).  With the stable basis
+    [Z11; Z21] (``Z1``) of the σ-scaled Hamiltonian, A_cl = Z11 T11 Z11⁻¹ and X Z11 = σ Z21, so
+    F_w Z11 = R⁻¹Gc[:k] [Z11; σ Z21], and W solves the quasi-triangular
+    T11ᵀ W + W T11 = scale · (F_w Z11)ᵀ (F_w Z11) (LAPACK dtrsyl: no further factorization),
+    c = 2γ/scale.  ok is False if dtrsyl fails."""
     n = T11.shape[0]
     Zs = Z1.copy()
     Zs[n:] *= sigma
@@ -292,3 +282,24 @@ def rho_xy(X, ly, Vy):
     Lh = np.ascontiguousarray(Vy) * np.sqrt(np.maximum(ly, 0.0))
     _, mu, U = symmetric_eigen(Lh.T @ np.ascontiguousarray(X) @ Lh)
     return mu[-1], Lh, np.ascontiguousarray(U[:, -1])
+
+
+@njit(cache=True)
+def riccati_solution(H0, Gb, Gc, R0, E, gamma, k):
+    """The Riccati solution of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E, with the
+    eigen-decomposition of X and dX/dγ (``derivative_form``): returns (status, X, R⁻¹Gc, scaled
+    H̃, σ, δ, LU factors and pivots of Z11ᵀ, eigenvalues, eigenvectors, W, c), c = nan where
+    dX/dγ is not available.  ``_riccati_condition`` of :mod:`synth.hinf_riccati` is the caller."""
+    empty, nopiv, nan = np.empty((0, 0)), np.empty(0, np.int32), np.nan
+    info, _, _, RiGc = _solve(R0 - gamma**2 * E, Gc)
+    if info != 0:
+        return R_SINGULAR, empty, RiGc, empty, 1.0, 0.0, empty, nopiv, np.empty(0), empty, empty, nan
+    H = np.ascontiguousarray(H0 - Gb @ RiGc)
+    status, X, sigma, delta, T11, Z1, lu, piv = stable_solution(H)
+    if status != OK:
+        return status, X, RiGc, H, sigma, delta, lu, piv, np.empty(0), empty, empty, nan
+    info, lam, V = symmetric_eigen(X)
+    if info != 0:
+        return OK, X, RiGc, H, sigma, delta, lu, piv, np.full(X.shape[0], nan), empty, empty, nan
+    ok, W, c = derivative_form(T11, Z1, sigma, RiGc, k, gamma)
+    return OK, X, RiGc, H, sigma, delta, lu, piv, lam, np.ascontiguousarray(V), W, (c if ok else nan)
