@@ -70,22 +70,8 @@ _dtrsyl = _lapack("dtrsyl", 13)
 _dgetrs = _lapack("dgetrs", 9)
 
 
-@njit(cache=True)
-def _ints(*values):
-    """Fortran INTEGER arguments (int32 array)."""
-    out = np.empty(len(values), np.int32)
-    for i, v in enumerate(values):
-        out[i] = v
-    return out
-
-
-@njit(cache=True)
-def _chars(text):
-    """Fortran CHARACTER arguments, one byte each."""
-    out = np.empty(len(text), np.uint8)
-    for i in range(len(text)):
-        out[i] = ord(text[i])
-    return out
+# Fortran CHARACTER arguments (one byte each, by pointer)
+_V, _N, _T, _L, _S = (ord(c) for c in "VNTLS")
 
 
 @njit(cache=True)
@@ -106,7 +92,7 @@ def _solve(A, B):
     lu, X = np.asfortranarray(A.copy()), np.asfortranarray(B.copy())
     n = A.shape[0]
     piv = np.empty(n, np.int32)
-    iv = _ints(n, X.shape[1], 0)
+    iv = np.array([n, X.shape[1], 0], np.int32)
     _dgesv(iv[0:].ctypes, iv[1:].ctypes, lu.ctypes, iv[0:].ctypes, piv.ctypes, X.ctypes, iv[0:].ctypes,
            iv[2:].ctypes)
     return iv[2], np.ascontiguousarray(lu), (piv - 1).astype(np.int32), X
@@ -119,8 +105,8 @@ def _schur(H):
     T = np.asfortranarray(H.copy())
     Z = np.empty((n, n)).T
     wr, wi, work, bwork = np.empty(n), np.empty(n), np.empty(8 * n), np.empty(n, np.int32)
-    c = _chars("VN")
-    iv = _ints(n, 0, 8 * n, 0)  # n, sdim, lwork, info
+    c = np.array([_V, _N], np.uint8)
+    iv = np.array([n, 0, 8 * n, 0], np.int32)  # n, sdim, lwork, info
     _dgees(c[0:].ctypes, c[1:].ctypes, c.ctypes, iv[0:].ctypes, T.ctypes, iv[0:].ctypes, iv[1:].ctypes,
            wr.ctypes, wi.ctypes, Z.ctypes, iv[0:].ctypes, work.ctypes, iv[2:].ctypes, bwork.ctypes, iv[3:].ctypes)
     return iv[3], T, Z, wr, wi
@@ -135,8 +121,8 @@ def _reorder_stable(T, Z, wr, wi):
     for i in range(n):
         select[i] = 1 if wr[i] < 0 else 0
     s, work, iwork = np.empty(2), np.empty(max(1, n)), np.empty(1, np.int32)
-    c = _chars("NV")
-    iv = _ints(n, 0, max(1, n), 1, 0)  # n, m, lwork, liwork, info
+    c = np.array([_N, _V], np.uint8)
+    iv = np.array([n, 0, max(1, n), 1, 0], np.int32)  # n, m, lwork, liwork, info
     _dtrsen(c[0:].ctypes, c[1:].ctypes, select.ctypes, iv[0:].ctypes, T.ctypes, iv[0:].ctypes, Z.ctypes,
             iv[0:].ctypes, wr.ctypes, wi.ctypes, iv[1:].ctypes, s[0:].ctypes, s[1:].ctypes, work.ctypes,
             iv[2:].ctypes, iwork.ctypes, iv[3:].ctypes, iv[4:].ctypes)
@@ -149,8 +135,8 @@ def _balance(H):
     n = H.shape[0]
     Hb = np.asfortranarray(H.copy())
     scale = np.empty(n)
-    c = _chars("S")
-    iv = _ints(n, 0, 0, 0)  # n, ilo, ihi, info
+    c = np.array([_S], np.uint8)
+    iv = np.array([n, 0, 0, 0], np.int32)  # n, ilo, ihi, info
     _dgebal(c.ctypes, iv[0:].ctypes, Hb.ctypes, iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes, scale.ctypes,
             iv[3:].ctypes)
     return iv[3], Hb, scale
@@ -164,8 +150,8 @@ def symmetric_eigen(X):
     w = np.empty(n)
     lwork, liwork = 1 + 6 * n + 2 * n * n, 3 + 5 * n
     work, iwork = np.empty(lwork), np.empty(liwork, np.int32)
-    c = _chars("VL")
-    iv = _ints(n, lwork, liwork, 0)
+    c = np.array([_V, _L], np.uint8)
+    iv = np.array([n, lwork, liwork, 0], np.int32)
     _dsyevd(c[0:].ctypes, c[1:].ctypes, iv[0:].ctypes, V.ctypes, iv[0:].ctypes, w.ctypes, work.ctypes,
             iv[1:].ctypes, iwork.ctypes, iv[2:].ctypes, iv[3:].ctypes)
     return iv[3], w, V
@@ -202,7 +188,7 @@ def graph_solution(H, h1, balance):
     if balance:
         for i in range(n2):
             Z1[i] *= scale[i]
-    info, lu, piv, Xt = _solve(Z1[:n].T, Z1[n:].T)
+    info, lu, piv, Xt = _solve(np.ascontiguousarray(Z1[:n].T), np.ascontiguousarray(Z1[n:].T))
     X = 0.5 * (Xt + Xt.T)
     if info != 0 or not np.isfinite(X.sum()):
         return NOT_A_GRAPH, empty, gap, empty, empty, empty, np.empty(0, np.int32)
@@ -251,8 +237,8 @@ def derivative_form(T11, Z1, sigma, RiGc, k, gamma):
     W = np.asfortranarray(FZ.T @ FZ)
     T = np.asfortranarray(T11.copy())
     scale = np.empty(1)
-    c = _chars("TN")
-    iv = _ints(1, n, n, 0)  # isgn, m, n, info
+    c = np.array([_T, _N], np.uint8)
+    iv = np.array([1, n, n, 0], np.int32)  # isgn, m, n, info
     _dtrsyl(c[0:].ctypes, c[1:].ctypes, iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes, T.ctypes, iv[1:].ctypes,
             T.ctypes, iv[1:].ctypes, W.ctypes, iv[1:].ctypes, scale.ctypes, iv[3:].ctypes)
     if iv[3] < 0 or not scale[0] > 0:
@@ -267,8 +253,8 @@ def quadratic(W, c, lu, piv, a):
     w = np.asfortranarray(a.copy().reshape((n, 1)))
     f = np.asfortranarray(lu)
     ipiv = (piv + 1).astype(np.int32)
-    ch = _chars("T")
-    iv = _ints(n, 1, 0)
+    ch = np.array([_T], np.uint8)
+    iv = np.array([n, 1, 0], np.int32)
     _dgetrs(ch.ctypes, iv[0:].ctypes, iv[1:].ctypes, f.ctypes, iv[0:].ctypes, ipiv.ctypes, w.ctypes, iv[0:].ctypes,
             iv[2:].ctypes)
     v = w[:, 0]
