@@ -43,7 +43,7 @@ Steps (each a helper named after it):
       A_y = A − B1 D•1ᵀ R̃⁻¹ C                         (``_hamiltonian_y``)
 
    each solved from the stable invariant subspace of its Hamiltonian (ordered
-   real Schur form, ``_stable_subspace_solution``).  γ is admissible iff neither
+   real Schur form, :func:`synth.riccati_kernel.stable_solution`).  γ is admissible iff neither
    Hamiltonian has jω-axis eigenvalues, X ⪰ 0, Y ⪰ 0 and ρ(XY) < γ² (ZDG Thm
    17.11).  X ⪰ 0 (``_psd_test``) is decided with the accuracy of the subspace:
    X fails definiteness only through an eigenvalue passing through infinity, and
@@ -112,7 +112,7 @@ _FINITE = 10.0  # X ⪰ 0 test: the largest eigenvalue of X must be resolved to 
 # Direct LAPACK (f2py) calls: the γ-tests run on small matrices, where the per-call checks and
 # conversions of numpy.linalg / scipy.linalg would cost more than the factorizations themselves.
 # The Riccati solutions of the γ-tests are computed by the compiled synth.riccati_kernel.
-_gesv, _syevd = lapack.dgesv, lapack.dsyevd
+_gesv = lapack.dgesv
 _gesdd, _geev, _getrf, _getrs, _gecon = lapack.dgesdd, lapack.dgeev, lapack.dgetrf, lapack.dgetrs, lapack.dgecon
 _lange, _gebal = lapack.dlange, lapack.dgebal
 
@@ -308,15 +308,9 @@ def _hamiltonian_data(A, B, C1, D1, k):
     """γ-independent (H0, Gb, Gc, R0, E) of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E, E = diag(I_k, 0).
 
     For X: (A, B, C1, D1•) with k = m1.  For Y the dual data (Aᵀ, Cᵀ, B1ᵀ, D•1ᵀ)
-    with k = p1 give exactly the Y Hamiltonian of the module docstring."""
-    n, m = B.shape
-    H0, Gb, Gc = np.zeros((2 * n, 2 * n)), np.empty((2 * n, m)), np.empty((m, 2 * n))
-    H0[:n, :n], H0[n:, :n], H0[n:, n:] = A, -C1.T @ C1, -A.T
-    Gb[:n], Gb[n:] = B, -C1.T @ D1
-    Gc[:, :n], Gc[:, n:] = D1.T @ C1, B.T
-    E = np.zeros((m, m))
-    np.fill_diagonal(E[:k, :k], 1.0)
-    return H0, Gb, Gc, D1.T @ D1, E
+    with k = p1 give exactly the Y Hamiltonian of the module docstring
+    (:func:`synth.riccati_kernel.hamiltonian_data`)."""
+    return rk.hamiltonian_data(A, B, C1, D1, k)
 
 
 # ------------------------------------------------------ step 2: lower bound
@@ -372,15 +366,12 @@ def _h2_bound(nz: _Normalized) -> float:
         return 0.0
     sols = []
     for ham, k in ((nz.ham_x, nz.B1.shape[1]), (nz.ham_y, nz.C1.shape[0])):
-        H0, Gb, Gc, R0, _ = ham
-        RiGc = np.zeros_like(Gc)
-        RiGc[k:] = _gesv(R0[k:, k:], Gc[k:])[2]
-        X = _stable_subspace_solution(H0 - Gb @ RiGc)[0]
-        if X is None:
+        status, X = rk.h2_solution(*ham[:4], k)  # H0 − Gb [0; R0[k:, k:]⁻¹ Gc[k:]]
+        if status != rk.OK:
             return 0.0
         sols.append(X)
     X2, Y2 = sols
-    ly, Vy, _ = _syevd(Y2, compute_v=1)
+    _, ly, Vy = rk.symmetric_eigen(Y2)
     return math.sqrt(max(_rho_xy(X2, ly, Vy)[0], 0.0))
 
 
@@ -443,30 +434,6 @@ def _graph_basis_solution(H, balance, h1=None):
     if status != rk.OK:
         return None, gap, rk.REASONS[status], None
     return X, gap, "", (T11, Z1, lu, piv)
-
-
-def _stable_subspace_solution(H):
-    """Stabilizing solution X of the Riccati equation of H = [[Ah, −Gh], [−Qh, −Ahᵀ]]
-    (Ahᵀ X + X Ah − X Gh X + Qh = 0), computed on the scaled Hamiltonian
-    H̃ = [[Ah, −σ Gh], [−Qh/σ, −Ahᵀ]], whose solution is X̃ = X/σ (``_graph_basis_solution``).
-
-    σ = 2^round(½ log2(‖Qh‖₁/‖Gh‖₁)) equalizes the off-diagonal blocks (the scaling of SLICOT
-    SB02MD; exact, as a power of 2; σ = 1 when a block is below √ε ‖H‖₁, i.e. zero up to
-    round-off).  X̃ is then in the unit of the orthonormal basis Z: for an exact Lagrangian
-    basis σ_min(Z11) = 1/√(1 + ‖X̃‖₂²) (CS decomposition).  H is scaled in place.
-
-    Returns (X, check, basis, reason) with check = (σ, δ, H̃) for ``_psd_test``:
-    δ = ε ‖H̃‖₁ / (2 min |Re λ(H̃)|) bounds, to first order, the error of the computed subspace
-    (backward error of the Schur form over the gap between stable and antistable eigenvalues),
-    and basis as returned by ``_graph_basis_solution`` (the similarity is diagonal, so the
-    closed-loop matrix A_cl = Ah − Gh X = Z11 T11 Z11⁻¹ is that of H, not only of H̃).
-    Computed by :func:`synth.riccati_kernel.stable_solution`; ``_riccati_condition`` calls
-    :func:`synth.riccati_kernel.riccati_solution`, which also forms H(γ) and decomposes X.
-    """
-    status, X, sigma, delta, T11, Z1, lu, piv = rk.stable_solution(H)
-    if status != rk.OK:
-        return None, None, None, rk.REASONS[status]
-    return X, (sigma, delta, H), (T11, Z1, lu, piv), ""
 
 
 def _psd_test(lam, check):

@@ -12,8 +12,8 @@ later processes load it instead of compiling.
 
 Every function returns a status code (``OK`` or one of the failures listed in
 ``REASONS``) with its results; the Python side turns a failure into a reason.  The
-algorithms are those documented in :mod:`synth.hinf_riccati` (``_stable_subspace_solution``,
-``_graph_basis_solution``); this module only executes them.
+steps are those of :mod:`synth.hinf_riccati` (step 3 there), documented here where each
+is computed.
 
 Examples
 --------
@@ -33,8 +33,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-__all__ = ["OK", "REASONS", "derivative_form", "graph_solution", "quadratic", "rho_xy", "riccati_solution",
-           "stable_solution", "symmetric_eigen"]
+__all__ = ["OK", "REASONS", "derivative_form", "graph_solution", "h2_solution", "hamiltonian_data", "quadratic",
+           "rho_xy", "riccati_solution", "stable_solution", "symmetric_eigen"]
 
 OK = 0
 BALANCING, SCHUR, IMAGINARY_AXIS, NO_STABLE_SUBSPACE, REORDERING, NOT_A_GRAPH, R_SINGULAR = range(1, 8)
@@ -197,10 +197,20 @@ def graph_solution(H, h1, balance):
 
 @njit(cache=True)
 def stable_solution(H):
-    """Stabilizing solution of the Riccati equation of H with the off-diagonal blocks balanced by
-    σ = 2^round(½ log2(‖H21‖₁/‖H12‖₁)) (``_stable_subspace_solution``; H is scaled in place).
+    """Stabilizing solution X of the Riccati equation of H = [[Ah, −Gh], [−Qh, −Ahᵀ]]
+    (Ahᵀ X + X Ah − X Gh X + Qh = 0), computed on the scaled Hamiltonian
+    H̃ = [[Ah, −σ Gh], [−Qh/σ, −Ahᵀ]], whose solution is X̃ = X/σ (``graph_solution``).
 
-    Returns (status, X, σ, δ, T11, [Z11; Z21], LU factors, pivots), δ = ε ‖H̃‖₁ / (2 min |Re λ|)."""
+    σ = 2^round(½ log2(‖Qh‖₁/‖Gh‖₁)) equalizes the off-diagonal blocks (the scaling of SLICOT
+    SB02MD; exact, as a power of 2; σ = 1 when a block is below √ε ‖H‖₁, i.e. zero up to
+    round-off).  X̃ is then in the unit of the orthonormal basis Z: for an exact Lagrangian
+    basis σ_min(Z11) = 1/√(1 + ‖X̃‖₂²) (CS decomposition).  H is scaled in place.
+
+    Returns (status, X, σ, δ, T11, [Z11; Z21], LU factors and pivots of Z11ᵀ) with
+    δ = ε ‖H̃‖₁ / (2 min |Re λ(H̃)|), which bounds, to first order, the error of the computed
+    subspace (backward error of the Schur form over the gap between stable and antistable
+    eigenvalues; ``_psd_test`` of :mod:`synth.hinf_riccati`).  The similarity is diagonal, so
+    the closed-loop matrix A_cl = Ah − Gh X = Z11 T11 Z11⁻¹ is that of H, not only of H̃."""
     n = H.shape[0] // 2
     q, g, h1 = _norm1(H[n:, :n]), _norm1(H[:n, n:]), _norm1(H)
     sigma = 1.0
@@ -289,3 +299,34 @@ def riccati_solution(H0, Gb, Gc, R0, E, gamma, k):
         return OK, X, RiGc, H, sigma, delta, lu, piv, np.full(X.shape[0], nan), empty, empty, nan
     ok, W, c = derivative_form(T11, Z1, sigma, RiGc, k, gamma)
     return OK, X, RiGc, H, sigma, delta, lu, piv, lam, np.ascontiguousarray(V), W, (c if ok else nan)
+
+
+@njit(cache=True)
+def h2_solution(H0, Gb, Gc, R0, k):
+    """The stabilizing solution at γ = ∞ (``_h2_bound`` of :mod:`synth.hinf_riccati`): R(γ)⁻¹ tends to
+    the inverse of R0's trailing block, so H = H0 − Gb [0; R0[k:, k:]⁻¹ Gc[k:]].  Returns (status, X)."""
+    RiGc = np.zeros(Gc.shape)
+    info, _, _, sol = _solve(np.ascontiguousarray(R0[k:, k:]), np.ascontiguousarray(Gc[k:]))
+    if info != 0:
+        return R_SINGULAR, np.empty((0, 0))
+    RiGc[k:] = sol
+    sol = stable_solution(np.ascontiguousarray(H0 - Gb @ RiGc))
+    status, X = sol[0], sol[1]
+    return status, X
+
+
+@njit(cache=True)
+def hamiltonian_data(A, B, C1, D1, k):
+    """γ-independent (H0, Gb, Gc, R0, E) of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E,
+    E = diag(I_k, 0): H0 = [[A, 0], [−C1ᵀC1, −Aᵀ]], Gb = [B; −C1ᵀD1], Gc = [D1ᵀC1, Bᵀ], R0 = D1ᵀD1
+    (``_hamiltonian_data`` of :mod:`synth.hinf_riccati`)."""
+    n, m = B.shape
+    A, B, C1, D1 = np.ascontiguousarray(A), np.ascontiguousarray(B), np.ascontiguousarray(C1), np.ascontiguousarray(D1)
+    H0, Gb, Gc = np.zeros((2 * n, 2 * n)), np.empty((2 * n, m)), np.empty((m, 2 * n))
+    H0[:n, :n], H0[n:, :n], H0[n:, n:] = A, -(C1.T @ C1), -A.T
+    Gb[:n], Gb[n:] = B, -(C1.T @ D1)
+    Gc[:, :n], Gc[:, n:] = D1.T @ C1, B.T
+    E = np.zeros((m, m))
+    for i in range(k):
+        E[i, i] = 1.0
+    return H0, Gb, Gc, np.ascontiguousarray(D1.T @ D1), E
