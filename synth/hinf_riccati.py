@@ -308,9 +308,15 @@ def _hamiltonian_data(A, B, C1, D1, k):
     """γ-independent (H0, Gb, Gc, R0, E) of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E, E = diag(I_k, 0).
 
     For X: (A, B, C1, D1•) with k = m1.  For Y the dual data (Aᵀ, Cᵀ, B1ᵀ, D•1ᵀ)
-    with k = p1 give exactly the Y Hamiltonian of the module docstring
-    (:func:`synth.riccati_kernel.hamiltonian_data`)."""
-    return rk.hamiltonian_data(A, B, C1, D1, k)
+    with k = p1 give exactly the Y Hamiltonian of the module docstring."""
+    n, m = B.shape
+    H0, Gb, Gc = np.zeros((2 * n, 2 * n)), np.empty((2 * n, m)), np.empty((m, 2 * n))
+    H0[:n, :n], H0[n:, :n], H0[n:, n:] = A, -C1.T @ C1, -A.T
+    Gb[:n], Gb[n:] = B, -C1.T @ D1
+    Gc[:, :n], Gc[:, n:] = D1.T @ C1, B.T
+    E = np.zeros((m, m))
+    np.fill_diagonal(E[:k, :k], 1.0)
+    return H0, Gb, Gc, D1.T @ D1, E
 
 
 # ------------------------------------------------------ step 2: lower bound

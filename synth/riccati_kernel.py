@@ -33,8 +33,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
-__all__ = ["OK", "REASONS", "derivative_form", "graph_solution", "h2_solution", "hamiltonian_data", "quadratic",
-           "rho_xy", "riccati_solution", "stable_solution", "symmetric_eigen"]
+__all__ = ["OK", "REASONS", "derivative_form", "graph_solution", "h2_solution", "quadratic", "rho_xy",
+           "riccati_solution", "stable_solution", "symmetric_eigen"]
 
 OK = 0
 BALANCING, SCHUR, IMAGINARY_AXIS, NO_STABLE_SUBSPACE, REORDERING, NOT_A_GRAPH, R_SINGULAR = range(1, 8)
@@ -84,6 +84,19 @@ def _norm1(M):
             s += abs(M[i, j])
         best = max(best, s)
     return best
+
+
+@njit(cache=True)
+def _mul(A, B):
+    """A B by loops (C-contiguous result): the matrices are small, and loops compile faster than
+    numba's BLAS-backed matmul, which is specialized for every combination of layouts."""
+    out = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                out[i, j] += a * B[k, j]
+    return out
 
 
 @njit(cache=True)
@@ -154,7 +167,7 @@ def symmetric_eigen(X):
     iv = np.array([n, lwork, liwork, 0], np.int32)
     _dsyevd(c[0:].ctypes, c[1:].ctypes, iv[0:].ctypes, V.ctypes, iv[0:].ctypes, w.ctypes, work.ctypes,
             iv[1:].ctypes, iwork.ctypes, iv[2:].ctypes, iv[3:].ctypes)
-    return iv[3], w, V
+    return iv[3], w, np.ascontiguousarray(V)
 
 
 @njit(cache=True)
@@ -243,8 +256,8 @@ def derivative_form(T11, Z1, sigma, RiGc, k, gamma):
     n = T11.shape[0]
     Zs = Z1.copy()
     Zs[n:] *= sigma
-    FZ = np.ascontiguousarray(RiGc[:k]) @ Zs
-    W = np.asfortranarray(FZ.T @ FZ)
+    FZ = _mul(RiGc[:k], Zs)
+    W = np.asfortranarray(_mul(FZ.T, FZ))
     T = np.asfortranarray(T11.copy())
     scale = np.empty(1)
     c = np.array([_T, _N], np.uint8)
@@ -267,16 +280,19 @@ def quadratic(W, c, lu, piv, a):
     iv = np.array([n, 1, 0], np.int32)
     _dgetrs(ch.ctypes, iv[0:].ctypes, iv[1:].ctypes, f.ctypes, iv[0:].ctypes, ipiv.ctypes, w.ctypes, iv[0:].ctypes,
             iv[2:].ctypes)
-    v = w[:, 0]
-    return c * (v @ (np.ascontiguousarray(W) @ v))
+    q = 0.0
+    for i in range(n):
+        for j in range(n):
+            q += w[i, 0] * W[i, j] * w[j, 0]
+    return c * q
 
 
 @njit(cache=True)
 def rho_xy(X, ly, Vy):
     """ρ(XY) = λmax(Lhᵀ X Lh), Lh = Vy diag(√max(ly, 0)) (``_rho_xy`` of :mod:`synth.hinf_riccati`):
     (ρ, Lh, unit top eigenvector u of Lhᵀ X Lh)."""
-    Lh = np.ascontiguousarray(Vy) * np.sqrt(np.maximum(ly, 0.0))
-    _, mu, U = symmetric_eigen(Lh.T @ np.ascontiguousarray(X) @ Lh)
+    Lh = Vy * np.sqrt(np.maximum(ly, 0.0))
+    _, mu, U = symmetric_eigen(_mul(_mul(Lh.T, X), Lh))
     return mu[-1], Lh, np.ascontiguousarray(U[:, -1])
 
 
@@ -290,7 +306,7 @@ def riccati_solution(H0, Gb, Gc, R0, E, gamma, k):
     info, _, _, RiGc = _solve(R0 - gamma**2 * E, Gc)
     if info != 0:
         return R_SINGULAR, empty, RiGc, empty, 1.0, 0.0, empty, nopiv, np.empty(0), empty, empty, nan
-    H = np.ascontiguousarray(H0 - Gb @ RiGc)
+    H = H0 - _mul(Gb, RiGc)
     status, X, sigma, delta, T11, Z1, lu, piv = stable_solution(H)
     if status != OK:
         return status, X, RiGc, H, sigma, delta, lu, piv, np.empty(0), empty, empty, nan
@@ -298,35 +314,21 @@ def riccati_solution(H0, Gb, Gc, R0, E, gamma, k):
     if info != 0:
         return OK, X, RiGc, H, sigma, delta, lu, piv, np.full(X.shape[0], nan), empty, empty, nan
     ok, W, c = derivative_form(T11, Z1, sigma, RiGc, k, gamma)
-    return OK, X, RiGc, H, sigma, delta, lu, piv, lam, np.ascontiguousarray(V), W, (c if ok else nan)
+    return OK, X, RiGc, H, sigma, delta, lu, piv, lam, V, W, (c if ok else nan)
 
 
 @njit(cache=True)
 def h2_solution(H0, Gb, Gc, R0, k):
     """The stabilizing solution at γ = ∞ (``_h2_bound`` of :mod:`synth.hinf_riccati`): R(γ)⁻¹ tends to
     the inverse of R0's trailing block, so H = H0 − Gb [0; R0[k:, k:]⁻¹ Gc[k:]].  Returns (status, X)."""
-    RiGc = np.zeros(Gc.shape)
+    m = Gc.shape[0]
     info, _, _, sol = _solve(np.ascontiguousarray(R0[k:, k:]), np.ascontiguousarray(Gc[k:]))
     if info != 0:
         return R_SINGULAR, np.empty((0, 0))
-    RiGc[k:] = sol
-    sol = stable_solution(np.ascontiguousarray(H0 - Gb @ RiGc))
-    status, X = sol[0], sol[1]
-    return status, X
+    RiGc = np.zeros(Gc.shape)
+    for i in range(m - k):
+        for j in range(Gc.shape[1]):
+            RiGc[k + i, j] = sol[i, j]
+    solution = stable_solution(H0 - _mul(Gb, RiGc))
+    return solution[0], solution[1]
 
-
-@njit(cache=True)
-def hamiltonian_data(A, B, C1, D1, k):
-    """γ-independent (H0, Gb, Gc, R0, E) of H(γ) = H0 − Gb R(γ)⁻¹ Gc, R(γ) = R0 − γ² E,
-    E = diag(I_k, 0): H0 = [[A, 0], [−C1ᵀC1, −Aᵀ]], Gb = [B; −C1ᵀD1], Gc = [D1ᵀC1, Bᵀ], R0 = D1ᵀD1
-    (``_hamiltonian_data`` of :mod:`synth.hinf_riccati`)."""
-    n, m = B.shape
-    A, B, C1, D1 = np.ascontiguousarray(A), np.ascontiguousarray(B), np.ascontiguousarray(C1), np.ascontiguousarray(D1)
-    H0, Gb, Gc = np.zeros((2 * n, 2 * n)), np.empty((2 * n, m)), np.empty((m, 2 * n))
-    H0[:n, :n], H0[n:, :n], H0[n:, n:] = A, -(C1.T @ C1), -A.T
-    Gb[:n], Gb[n:] = B, -(C1.T @ D1)
-    Gc[:, :n], Gc[:, n:] = D1.T @ C1, B.T
-    E = np.zeros((m, m))
-    for i in range(k):
-        E[i, i] = 1.0
-    return H0, Gb, Gc, np.ascontiguousarray(D1.T @ D1), E
