@@ -22,6 +22,9 @@ our closed-loop re-verification.  Timings are medians of RUNS interleaved runs
 (the host load average is printed, as other processes inflate all columns), with
 OPENBLAS_NUM_THREADS=1 unless set otherwise.
 
+Our γ-tests run in the numba-compiled synth.riccati_kernel: the first, untimed call of
+each problem compiles it (a cold cache, ~15 s once) or loads it from the cache.
+
 ``tests``: admissibility tests of our γ-iteration (synth.gamma_iteration), without
 the one at the design γ; sb10ad bisects, log2(γ_start/gtol) ≈ 20 steps.
 

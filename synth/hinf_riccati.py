@@ -54,7 +54,9 @@ Steps (each a helper named after it):
    log γ − ½ log ρ(XY); their slopes in log γ are computed when the search asks for
    them, from dX/dγ (a Lyapunov equation solved in the Schur basis the Riccati
    solution came from, :func:`synth.riccati_kernel.derivative_form`) and first-order
-   perturbation of ρ.
+   perturbation of ρ.  The numerical work of each test (Hamiltonian, Schur form, X, its
+   eigenvalues, dX/dγ, ρ) runs in the compiled :mod:`synth.riccati_kernel`, one call per
+   Riccati equation; the decisions (``_psd_test``, margins) are made here.
 4. ``_gamma_iteration``: :func:`synth.gamma_iteration.gamma_iteration` on these
    tests (upward search from 2·γ_lb, 1.5·γ_lb when the H2 bound is the largest,
    predictions of the root from the margins and slopes, Brent-type bisection
