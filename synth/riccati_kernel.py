@@ -120,6 +120,7 @@ def _schur(H):
     wr, wi, work, bwork = np.empty(n), np.empty(n), np.empty(8 * n), np.empty(n, np.int32)
     c = np.array([_V, _N], np.uint8)
     iv = np.array([n, 0, 8 * n, 0], np.int32)  # n, sdim, lwork, info
+    # SELECT (third argument) is not referenced without sorting: any valid pointer does
     _dgees(c[0:].ctypes, c[1:].ctypes, c.ctypes, iv[0:].ctypes, T.ctypes, iv[0:].ctypes, iv[1:].ctypes,
            wr.ctypes, wi.ctypes, Z.ctypes, iv[0:].ctypes, work.ctypes, iv[2:].ctypes, bwork.ctypes, iv[3:].ctypes)
     return iv[3], T, Z, wr, wi
