@@ -58,7 +58,7 @@ Steps (each a helper named after it):
    eigenvalues, dX/dγ, ρ) runs in the compiled :mod:`synth.riccati_kernel`, one call per
    Riccati equation; the decisions (``_psd_test``, margins) are made here.
 4. ``_gamma_iteration``: :func:`synth.gamma_iteration.gamma_iteration` on these
-   tests (upward search from 2·γ_lb, 1.5·γ_lb when the H2 bound is the largest,
+   tests (upward search from 1.25·γ_lb, 1.5·γ_lb when the H2 bound is the largest,
    predictions of the root from the margins and slopes, Brent-type bisection
    safeguard), to ``gamma_rtol`` (relative width of the bracket).  The ρ margin
    grows at least with slope 1 (X and Y are nonincreasing in γ, ``MIN_SLOPES``), so
@@ -397,12 +397,15 @@ def _gamma_lower_bound(nz: _Normalized):
     parrott, p11 = _parrott_bound(nz)
     h2 = _h2_bound(nz)
     lb = max(d11, parrott, h2)
+    # Start factors measured on 400 seeded random mixed-sensitivity problems (tests/synth/
+    # test_hinf_riccati.py random_mixsyn_problem) and 100 random plants: where the Parrott bound
+    # is the largest, γ_opt/bound has median 1.05 (a quarter attain it), where the D11 bound is,
+    # 1.2, where the H2 bound is, 1.27 (a test there that fails on ρ(XY) alone still proves an
+    # admissible γ, ``MIN_SLOPES``).  Starting at 1.25·lb instead of 2·lb took 6.6 % fewer tests
+    # in all (3254 -> 3040); the H2 factor mattered little between 1.2 and 2.
     if h2 == lb > 0:
-        # The H2 bound is close where X and Y vary little with γ (γ_opt/bound ≤ 1.3 on the
-        # benchmark and random problems where it is the largest), and a test there that fails
-        # on ρ(XY) still proves an admissible γ (``MIN_SLOPES``): start nearer than 2·lb.
         return lb, 1.5 * lb, d11
-    start = 2.0 * lb if lb > 0 else (p11 if p11 > 0 else 1.0)
+    start = 1.25 * lb if lb > 0 else (p11 if p11 > 0 else 1.0)
     return lb, start, d11
 
 
