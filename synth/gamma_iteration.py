@@ -24,7 +24,10 @@ Bounds (``_proved_bounds``): a failed test proves γ_opt ≥ γ, a passing one
 γ_opt ≤ γ.  For a condition whose margin is known to grow at least with slope σ
 (``min_slopes``; the ρ margin, σ = 1), a passing test also proves γ_opt ≥
 γ exp(−m/σ), and a test that failed on that condition alone proves every γ above
-γ exp(−m/σ) admissible; near the root a single test then closes the bracket.
+γ exp(−m/σ) admissible; near the root a single test then closes the bracket.  A
+margin known only to within e (``margin_errors``) proves the bounds of every margin in
+[m − e, m + e]; the search takes outcomes as computed, and the bracket it returns is
+the proved one (``GammaUnresolved`` where that is wider than rtol).
 
 Prediction (``_hermite_mobius_root``, ``_two_slope_root``): an eigenvalue passing
 through infinity at t* behaves as λ = κ/(t − t*) + δ + ε (t − t*), i.e. the margin
@@ -303,25 +306,43 @@ def _next_log_gamma(br, tol_t, history, min_slopes):
     return _place_test(r, e, L, H, tol_t)
 
 
-def _proved_bounds(t, min_slopes):
+def _proved_bounds(t, min_slopes, with_errors=True):
     """(lower, upper) bounds of γ_opt proved by one test.
 
     A failed test proves γ_opt ≥ its γ, a passing one γ_opt ≤ its γ.  A condition whose
-    margin m grows at least with slope σ in log γ (``min_slopes``) adds: after a pass, it
-    is violated below log γ − m/σ, so γ_opt ≥ γ exp(−m/σ); after a test that failed on that
-    condition alone, it holds above log γ − m/σ (and the others, holding at γ, hold above
-    it), so every γ above γ exp(−m/σ) is admissible.  Both are widened by a relative 1e-9
-    of m and 1e-12 for round-off."""
+    margin m grows at least with slope σ in log γ (``min_slopes``), evaluated with the other
+    conditions holding (a pass, or a failure on that condition alone), adds: it is violated
+    below log γ − m/σ and, where m < 0, holds above log γ − m/σ (the others, holding at γ,
+    hold above it), so γ_opt ≥ γ exp(−max(m, 0)/σ) and γ_opt ≤ γ exp(max(−m, 0)/σ).  With an
+    error bound e of the computed margin (``margin_errors`` of the test, if ``with_errors``), m
+    is replaced by m + e in the first bound and by m − e in the second: they then hold for every
+    margin in [m − e, m + e], and where |m| ≤ e the outcome itself is in doubt.  Widened by a
+    relative 1e-9 of the margin and 1e-12 for round-off."""
     lower, upper = (0.0, t.gamma) if t.ok else (t.gamma, math.inf)
+    errors = getattr(t, "margin_errors", {}) if with_errors else {}
     for key, sigma in min_slopes.items():
         m = t.margins.get(key, math.nan)
-        if not math.isfinite(m):
+        if not math.isfinite(m) or not (t.ok or t.failed == key):
             continue
-        if t.ok and m > 0:
-            lower = max(lower, t.gamma * math.exp(-(m / sigma) * (1 + 1e-9) - 1e-12))
-        elif not t.ok and m < 0 and t.failed == key:
-            upper = min(upper, t.gamma * math.exp(-(m / sigma) * (1 + 1e-9) + 1e-12))
+        e = errors.get(key, 0.0)
+        if m + e > 0:
+            lower = t.gamma * math.exp(-((m + e) / sigma) * (1 + 1e-9) - 1e-12)
+        if m - e < 0:
+            upper = t.gamma * math.exp(((e - m) / sigma) * (1 + 1e-9) + 1e-12)
     return lower, upper
+
+
+def _doubt(t, min_slopes):
+    """Why the outcome of test t is not proved ("" if it is): undecided (``proved`` False), or a
+    margin within its error (``margin_errors``)."""
+    if not getattr(t, "proved", True):
+        return t.reason
+    errors = getattr(t, "margin_errors", {})
+    for key in min_slopes:
+        m, e = t.margins.get(key, math.nan), errors.get(key, 0.0)
+        if abs(m) <= e and (t.ok or t.failed == key):
+            return f"{key} margin {m:.3g} within its error {e:.3g}"
+    return ""
 
 
 class _Bracket:
@@ -329,16 +350,18 @@ class _Bracket:
     (log γ, margin, test) with a finite margin per condition (newest first) and the highest
     failed test.
 
-    A test whose outcome could not be decided (``proved`` False) counts as failed for the search
-    (so it is not repeated), but only ``lo_proved``, the lower end without those tests, is a bound
-    of γ_opt."""
+    The search takes every outcome as computed: a test that could not be decided (``proved``
+    False) counts as failed (so it is not repeated), and margins as exact.  [lo_proved,
+    hi_proved] is what the tests prove (``_proved_bounds`` with the margin errors, undecided
+    tests left out); ``doubt`` is the latest test whose outcome is not proved (``_doubt``)."""
 
     def __init__(self, test, lb, min_slopes):
         self.test, self.min_slopes = test, min_slopes
         self.tests: list = []
         self.points: dict = {}
-        self.top = self.undecided = None
-        self.lo, self.hi, self.lo_tested, self.lo_proved = lb, math.inf, False, lb
+        self.top = self.doubt = None
+        self.lo, self.hi, self.lo_tested = lb, math.inf, False
+        self.lo_proved, self.hi_proved = lb, math.inf
 
     def run(self, gamma):
         """Test γ and narrow the bracket; returns the test."""
@@ -352,14 +375,16 @@ class _Bracket:
                 del p[3:]
         if not t.ok and (self.top is None or t.gamma > self.top.gamma):
             self.top = t
-        lower, upper = _proved_bounds(t, self.min_slopes)
+        lower, upper = _proved_bounds(t, self.min_slopes, with_errors=False)
         if lower > self.lo:
             self.lo, self.lo_tested = lower, True
+        self.hi = min(self.hi, upper)
+        lower, upper = _proved_bounds(t, self.min_slopes)
         if getattr(t, "proved", True):
             self.lo_proved = max(self.lo_proved, lower)
-        else:
-            self.undecided = t
-        self.hi = min(self.hi, upper)
+        self.hi_proved = min(self.hi_proved, upper)
+        if _doubt(t, self.min_slopes):
+            self.doubt = t
         return t
 
 
@@ -465,9 +490,10 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
     history: list = []
     while math.log(br.hi / br.lo) > tol_t:
         br.run(float(math.exp(_next_log_gamma(br, tol_t, history, min_slopes))))
-    if math.log(br.hi / br.lo_proved) > tol_t:
-        raise GammaUnresolved(f"gamma_opt lies in [{br.lo_proved:.9g}, {br.hi:.9g}], not resolved to rtol {rtol:g}: "
-                              f"the test at {br.undecided.gamma:.9g} and those up to {br.lo:.9g} could not be "
-                              f"decided at working precision ({br.undecided.reason})", (br.lo_proved, br.hi))
-    opt = next((t for t in reversed(br.tests) if t.ok and t.gamma == br.hi), None)
-    return opt, (float(br.lo), float(br.hi)), br.tests
+    lo, hi = br.lo_proved, br.hi_proved
+    if math.log(hi / lo) > tol_t:
+        why = (f"the outcome of the test at {br.doubt.gamma:.9g} could not be decided at working precision "
+               f"({_doubt(br.doubt, min_slopes)})" if br.doubt is not None else "the margins' error bounds widen it")
+        raise GammaUnresolved(f"gamma_opt lies in [{lo:.9g}, {hi:.9g}], not resolved to rtol {rtol:g}: {why}", (lo, hi))
+    opt = next((t for t in reversed(br.tests) if t.ok and t.gamma == hi), None)
+    return opt, (float(lo), float(hi)), br.tests

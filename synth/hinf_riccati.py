@@ -64,7 +64,10 @@ Steps (each a helper named after it):
    grows at least with slope 1 (X and Y are nonincreasing in γ, ``MIN_SLOPES``), so
    a passing test proves γ_opt ≥ γ exp(−margin) and a test that fails on ρ(XY)
    alone proves every γ above γ exp(−margin) admissible: the bracket ends need not
-   both be tested.
+   both be tested.  The ρ margin carries an error bound (``_rho_margin_error``: a
+   normwise estimate, and where that is not negligible near the root, the difference to
+   a recomputation from the balanced Hamiltonians); where tests near γ_opt cannot be
+   decided at working precision, the proved bracket is reported as a NumericalError.
 5. ``_central_controller`` at γ = backoff·γ_opt (ZDG Thm 17.11 with Φ = 0):
    F = −R⁻¹(D1•ᵀC1 + BᵀX), L = −(B1D•1ᵀ + YCᵀ)R̃⁻¹, Z = (I − γ⁻²YX)⁻¹,
    D̂11 = −D1121 D1111ᵀ(γ²I − D1111 D1111ᵀ)⁻¹ D1112 − D1122,
@@ -87,7 +90,7 @@ u = K e.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import control
 import numpy as np
@@ -109,6 +112,7 @@ _VERIFY_TOL = 100 * _NORM_RTOL + np.sqrt(_EPS)  # ‖T_zw‖∞ ≤ γ(1 + tol):
 #: d margin / d log γ ≥ 1 for the ρ(XY) < γ² margin log γ − ½ log ρ(XY): X and Y are nonincreasing
 #: in γ (and ⪰ 0), so ρ(XY) is nonincreasing (``synth.gamma_iteration._proved_bounds``).
 MIN_SLOPES = {"rho": 1.0}
+_RHO_RESOLUTION = 1e-10  # ρ margins whose normwise error estimate is below this are not rechecked
 _FINITE = 10.0  # X ⪰ 0 test: the largest eigenvalue of X must be resolved to 1/_FINITE (``_psd_test``)
 
 # Direct LAPACK (f2py) calls: the γ-tests run on small matrices, where the per-call checks and
@@ -193,6 +197,7 @@ class _GammaTest:
     rho: float = float("nan")
     RiGc: tuple = (None, None)  # R⁻¹Gc and R̃⁻¹Gc of the two Hamiltonians (``_hamiltonian``), where computed
     proved: bool = True  # False: X or Y ⪰ 0 could not be decided at working precision (``_psd_test``, nan margin)
+    margin_errors: dict = field(default_factory=dict)  # error bound of the ρ margin (``_rho_margin_error``)
 
 
 def _plant_arrays(P, nmeas, ncon, name):
@@ -539,20 +544,42 @@ def _riccati_condition(nz: _Normalized, which: str, gamma: float, margins: dict,
     if nz.zero_x if which == "X" else nz.zero_y:
         n = nz.A.shape[0]
         margins[which] = math.inf
-        return np.zeros((n, n)), np.zeros(n), np.eye(n), None, None, "", ""
+        return np.zeros((n, n)), np.zeros(n), np.eye(n), None, None, None, "", ""
     status, X, RiGc, Hs, sigma, delta, lu, piv, lam, V, W, c = rk.riccati_solution(*ham, gamma, k)
     if status == rk.R_SINGULAR:  # γ at the D11 bound: not admissible
-        return None, None, None, None, None, "hamiltonian", rk.REASONS[status]
+        return None, None, None, None, None, None, "hamiltonian", rk.REASONS[status]
     if status != rk.OK:
-        return None, None, None, None, RiGc, "hamiltonian", f"{which}: {rk.REASONS[status]}"
-    ok, margins[which], why = _psd_test(lam, (sigma, delta, Hs))
+        return None, None, None, None, RiGc, None, "hamiltonian", f"{which}: {rk.REASONS[status]}"
+    check = (sigma, delta, Hs)
+    ok, margins[which], why = _psd_test(lam, check)
     form = (W, c, lu, piv) if math.isfinite(c) else None  # dX/dγ (synth.riccati_kernel.derivative_form)
     if form is not None and math.isfinite(margins[which]):
         i = -1 if ok else 0
         slopes.pending[which] = lambda: _eigenvalue_slope(form, V[:, i], lam[i], gamma)
     if not ok:
-        return X, lam, V, form, RiGc, which, f"{which} is not positive semidefinite ({why})"
-    return X, lam, V, form, RiGc, "", ""
+        return X, lam, V, form, RiGc, check, which, f"{which} is not positive semidefinite ({why})"
+    return X, lam, V, form, RiGc, check, "", ""
+
+
+def _rho_margin_error(gamma, m, lx, cx, ly, cy):
+    """Error bound of the ρ margin m = log γ − ½ log ρ(XY) at γ (``_proved_bounds`` of
+    synth.gamma_iteration), from the eigenvalues lx, ly and checks (σ, δ, H̃) of X and Y.
+
+    To first order the largest eigenvalue λ̃ of X̃ is accurate to δ λ̃ relative (``_psd_test``), so
+    ρ(XY) is to about δx λ̃x + δy λ̃y and m to half that, e0.  That normwise estimate is
+    pessimistic on graded problems, so where it exceeds _RHO_RESOLUTION and |m| is not
+    clearly larger (|m| ≤ 1e3 e0: the tests that decide the bracket), X and Y are recomputed
+    from the dgebal-balanced Hamiltonians (a different rounding, as in ``_psd_test``) and the
+    difference of the two margins is the error (∞ where the second computation fails)."""
+    (sx, dx, Hx), (sy, dy, Hy) = cx, cy
+    e0 = 0.5 * (dx * max(lx[-1], 0.0) / sx + dy * max(ly[-1], 0.0) / sy)
+    if e0 <= _RHO_RESOLUTION or abs(m) > 1e3 * e0:
+        return e0
+    X2, Y2 = _graph_basis_solution(Hx, balance=True)[0], _graph_basis_solution(Hy, balance=True)[0]
+    if X2 is None or Y2 is None:
+        return math.inf
+    _, ly2, Vy2 = rk.symmetric_eigen(Y2 * sy)
+    return abs(m - _rho_margin(gamma, _rho_xy(X2 * sx, ly2, Vy2)[0]))
 
 
 def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
@@ -565,10 +592,10 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
     slopes = _Slopes()
     if not gamma > nz.d11_bound:
         return _GammaTest(gamma, False, "hamiltonian", f"gamma <= the D11 bound {nz.d11_bound:.6g}", margins, slopes)
-    X, _, _, fx, rx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
+    X, lx, _, fx, rx, cx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
     if failed:
         return _GammaTest(gamma, False, failed, why, margins, slopes, X, proved=not math.isnan(margins.get(failed, 0)))
-    Y, ly, Vy, fy, ry, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
+    Y, ly, Vy, fy, ry, cy, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
     if failed:
         return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y,
                           proved=not math.isnan(margins.get(failed, 0)))
@@ -577,11 +604,14 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
         return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0, (rx, ry))
     rho, Lh, u = _rho_xy(X, ly, Vy)
     margins["rho"] = _rho_margin(gamma, rho)
-    if math.isfinite(margins["rho"]) and fx is not None and fy is not None:
-        slopes.pending["rho"] = lambda: _rho_slope(fx, fy, X, Lh @ u, rho, gamma)
+    errors = {}
+    if math.isfinite(margins["rho"]):
+        errors["rho"] = _rho_margin_error(gamma, margins["rho"], lx, cx, ly, cy)
+        if fx is not None and fy is not None:
+            slopes.pending["rho"] = lambda: _rho_slope(fx, fy, X, Lh @ u, rho, gamma)
     ok = rho < gamma**2
     return _GammaTest(gamma, ok, "" if ok else "rho", "" if ok else f"rho(XY) = {rho:.6g} >= gamma^2",
-                      margins, slopes, X, Y, rho, (rx, ry))
+                      margins, slopes, X, Y, rho, (rx, ry), margin_errors=errors)
 
 
 # --------------------------------------------------- step 4: γ-iteration
@@ -752,8 +782,10 @@ def hinfsyn(P, nmeas: int, ncon: int, *, gamma_rtol: float = 1e-6, gamma_backoff
     NumericalError
         Ill-conditioned transforms, a singular controller formula, X or Y
         not resolved at working precision at the design γ (increase
-        ``gamma_backoff``), or below γ_opt so that γ_opt is not resolved to
-        ``gamma_rtol`` (``gamma_bracket`` holds the proved bracket).
+        ``gamma_backoff``), or γ_opt not resolved to ``gamma_rtol`` because
+        tests near it could not be decided at working precision (X or Y
+        unbounded, or ρ(XY) − γ² within its error; ``gamma_bracket`` holds the
+        proved bracket).
     VerificationError
         The closed loop F_l(P, K) is unstable or its H∞ norm exceeds γ.
 
@@ -780,8 +812,9 @@ def hinfsyn(P, nmeas: int, ncon: int, *, gamma_rtol: float = 1e-6, gamma_backoff
         raise InfeasibleError(f"design '{name}': {exc}" + (f"; violated assumptions: {why}" if why else ""),
                               gamma_bracket=exc.bracket) from None
     except GammaUnresolved as exc:
-        raise NumericalError(f"design '{name}': {exc}; loosen gamma_rtol or rescale the plant",
-                             gamma_bracket=exc.bracket) from None
+        lo, hi = exc.bracket
+        raise NumericalError(f"design '{name}': {exc}; the data determine gamma_opt to a relative {hi / lo - 1:.2g}: "
+                             "loosen gamma_rtol accordingly or rescale the plant", gamma_bracket=exc.bracket) from None
     hn, max_re = _verify(plant, nmeas, ncon, K, gamma)
     diag.update(closed_loop_norm=hn.value, closed_loop_peak_rad_s=hn.peak_rad_s,
                 closed_loop_max_real_pole=max_re, verify_tol=float(_VERIFY_TOL))

@@ -121,6 +121,23 @@ def test_proved_bounds():
     assert gi._proved_bounds(passed, {}) == (0.0, 2.0)
 
 
+def test_proved_bounds_with_margin_errors():
+    # A margin m known to within e: the bounds are those of every margin in [m - e, m + e].
+    slopes = {"rho": 1.0}
+    clear = SimpleNamespace(gamma=2.0, ok=True, failed="", margins={"rho": 0.1}, margin_errors={"rho": 0.01})
+    lower, upper = gi._proved_bounds(clear, slopes)
+    assert upper == 2.0 and lower == pytest.approx(2.0 * math.exp(-0.11), rel=1e-8)
+    doubtful = SimpleNamespace(gamma=2.0, ok=True, failed="", margins={"rho": 0.01}, margin_errors={"rho": 0.03})
+    lower, upper = gi._proved_bounds(doubtful, slopes)  # the pass itself is in doubt
+    assert lower == pytest.approx(2.0 * math.exp(-0.04), rel=1e-8) and upper == pytest.approx(2.0 * math.exp(0.02))
+    assert gi._doubt(doubtful, slopes) and not gi._doubt(clear, slopes)
+    failed = SimpleNamespace(gamma=2.0, ok=False, failed="rho", margins={"rho": -0.01}, margin_errors={"rho": 0.03})
+    lower, upper = gi._proved_bounds(failed, slopes)  # so is the failure
+    assert lower == pytest.approx(2.0 * math.exp(-0.02), rel=1e-8) and upper == pytest.approx(2.0 * math.exp(0.04))
+    # The search takes margins as computed.
+    assert gi._proved_bounds(failed, slopes, with_errors=False)[0] == 2.0
+
+
 @pytest.mark.parametrize("g_star", [0.01, 0.75, 1.0, 9.5, 3e4])
 @pytest.mark.parametrize("rtol", [1e-6, 1e-9])
 def test_pole_margin_converges_with_few_tests(g_star, rtol):
@@ -193,3 +210,32 @@ def test_undecided_tests_do_not_prove_a_lower_bound():
     _, (lo, hi), tests = gamma_iteration(undecided_test(2.0, (1.0, 1.9)), 1.0, 3.0, None, 1e-6)
     assert lo < 2.0 <= hi and hi / lo - 1 <= 1e-6
     assert any(not t.proved for t in tests)  # the search did meet one (at 1.73)
+
+
+def noisy_rho_test(g_star, error):
+    """rho_test with a computed margin off by up to ``error`` (a deterministic ripple) and that
+    error bound reported in ``margin_errors``."""
+    inner = rho_test(g_star)
+
+    def test(g):
+        t = inner(g)
+        m = t.margins["rho"] + error * math.sin(1e7 * math.log(g))
+        t.margins, t.ok = {"rho": m}, m > 0
+        t.failed, t.margin_errors = ("" if m > 0 else "rho"), {"rho": error}
+        return t
+    return test
+
+
+@pytest.mark.parametrize("error, resolved", [(1e-9, True), (1e-4, False)])
+def test_margin_errors_bound_the_bracket(error, resolved):
+    # Margin errors far below rtol: the bracket is proved as before.  Errors above it: no test near
+    # gamma* decides, and the bracket proved with the errors (it contains gamma*) is reported.
+    g_star = 9.5
+    if resolved:
+        _, (lo, hi), _ = gamma_iteration(noisy_rho_test(g_star, error), 1.0, 20.0, None, 1e-6, min_slopes={"rho": 1.0})
+        assert lo < g_star <= hi and hi / lo - 1 <= 1e-6
+    else:
+        with pytest.raises(GammaUnresolved, match="within its error") as err:
+            gamma_iteration(noisy_rho_test(g_star, error), 1.0, 20.0, None, 1e-6, min_slopes={"rho": 1.0})
+        lo, hi = err.value.bracket
+        assert lo < g_star < hi and hi / lo - 1 > 1e-6

@@ -335,6 +335,32 @@ def test_stiff_x_limited_problem_gamma_opt_is_not_below_the_infimum():
     assert err.value.gamma_bracket == (lo, hi)
 
 
+def test_rho_margin_within_its_error_is_not_taken_as_decided():
+    # random_mixsyn_problem(927): near gamma_opt the computed rho(XY) differs from its recomputation
+    # from the balanced Hamiltonians by ~5e-5 (relative), and test outcomes there are not monotone in
+    # gamma.  Taking the margins as exact, the iteration reported 44.97591 (and 44.97652 with the
+    # rounding of another matrix product), each "to 1e-6".  The bracket proved with the margin errors
+    # contains both, and is reported as a named error.
+    gp, p = random_mixsyn_problem(927)
+    with pytest.raises(NumericalError, match="within its error") as err:
+        hr.hinfsyn(gp, p, p)
+    lo, hi = err.value.gamma_bracket
+    assert lo < 44.97591 < 44.97652 < hi and hi / lo - 1 < 1e-3
+    # A loose enough tolerance is met.
+    assert 44.9 < hr.hinfsyn(gp, p, p, gamma_rtol=1e-3).gamma_min < 45.0
+
+
+def test_rho_margin_error_is_negligible_on_well_conditioned_problems():
+    # SGC97 Ex. 7 and SB10FD: the normwise error estimate of the rho margin at gamma_opt is far below
+    # _RHO_RESOLUTION, so no recomputation is made and the bracket is that of the exact margins.
+    for P, n in ((sgc97_plant(), 1), (sb10fd()[1], 2)):
+        nz = hr._normalize_d12_d21(*hr._plant_arrays(P, n, n, "x"), n, n, "x")
+        lb, start, _ = hr._gamma_lower_bound(nz)
+        _, (lo, hi), tests = hr._gamma_iteration(nz, lb, start, None, 1e-6)
+        errors = [t.margin_errors["rho"] for t in tests if "rho" in t.margin_errors]
+        assert errors and max(errors) < hr._RHO_RESOLUTION and hi / lo - 1 <= 1e-6
+
+
 def test_balance_states_is_exact_and_reduces_the_hamiltonian_norm():
     plant = hr._plant_arrays(thesis_plant().P, 1, 1, "x")
     nz = hr._normalize_d12_d21(*plant, 1, 1, "x")
