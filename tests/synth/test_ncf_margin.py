@@ -88,9 +88,12 @@ def test_siso_matches_chordal_distance_formula(G, K):
 
 
 def test_mimo_four_block_grid_bound():
+    # G from the seeded generator (control.rss draws from numpy's global one, which made this test
+    # depend on the tests run before it: some draws give an unstable loop, b = 0).
     rng = np.random.default_rng(7)
-    G = control.ss(control.rss(3, 2, 2, strictly_proper=True))
-    G = control.ss(G.A - (np.max(np.linalg.eigvals(G.A).real) + 1.0) * np.eye(3), G.B, G.C, G.D)  # stable
+    A = rng.standard_normal((3, 3))
+    A -= (np.max(np.linalg.eigvals(A).real) + 1.0) * np.eye(3)  # stable
+    G = control.ss(A, rng.standard_normal((3, 2)), rng.standard_normal((2, 3)), np.zeros((2, 2)))
     K = control.ss([[-2.0]], rng.standard_normal((1, 2)) * 0.1, rng.standard_normal((2, 1)) * 0.1, 0.05 * np.eye(2))
     b = ncf_margin(G, K)
     assert 0 < b <= 1
@@ -102,7 +105,9 @@ def test_mimo_four_block_grid_bound():
 def test_margin_never_exceeds_optimal(seed):
     # b(G, K) <= b_opt(G) = 1/sqrt(1 + rho(XZ)) for every K (Glover & McFarlane 1989).
     rng = np.random.default_rng(seed)
-    G = control.ss(control.rss(2, 1, 1, strictly_proper=True))
+    A = rng.standard_normal((2, 2))
+    A -= (np.max(np.linalg.eigvals(A).real) + 0.5) * np.eye(2)  # stable, as control.rss (unseeded) drew
+    G = control.ss(A, rng.standard_normal((2, 1)), rng.standard_normal((1, 2)), 0.0)
     b_opt = 1 / ncf_riccati(G).gamma_min
     for _ in range(10):
         K = control.ss(control.tf([rng.uniform(-3, 3), rng.uniform(-3, 3)], [1.0, rng.uniform(0.1, 10)]))
