@@ -76,8 +76,9 @@ class GammaSearchFailed(Exception):
 
 
 class GammaUnresolved(Exception):
-    """An admissible γ was found, but γ_opt is not resolved to the tolerance because tests below it
-    could not be decided at working precision (``proved`` False); ``bracket`` = (lo, hi) proved."""
+    """An admissible γ was found, but γ_opt is not resolved to the tolerance because tests near it
+    could not be decided at working precision (``proved`` False, or a margin within its error);
+    ``bracket`` = (lo, hi) proved."""
 
     def __init__(self, message, bracket):
         super().__init__(message)
@@ -435,7 +436,8 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
         ``test(γ)`` returns an object with ``gamma``, ``ok``, ``failed`` (the
         condition that failed), ``reason``, and dicts ``margins`` and ``slopes``
         (d margin / d log γ) keyed by condition; optionally ``proved`` (False
-        when a failure could not be decided at working precision).
+        when a failure could not be decided at working precision) and
+        ``margin_errors`` (error bounds of margins, keyed by condition).
     lb : float
         A lower bound of γ_opt (0 if none is known); it is tested only when the
         predictions fall below it.
@@ -455,15 +457,16 @@ def gamma_iteration(test: Callable, lb: float, start: float, gamma_max: float | 
         (the passing test at hi, or None when hi is proved admissible by a failed
         test's margin; (lo, hi); every test in order).  lo is ``lb``, the largest
         γ that failed or the largest proved lower bound, hi the smallest
-        admissible γ tested or proved.
+        admissible γ tested or proved (``_proved_bounds`` with the margin errors;
+        undecided tests prove no lower bound).
 
     Raises
     ------
     GammaSearchFailed
         No admissible γ up to ``gamma_max`` (or SEARCH_SPAN · start).
     GammaUnresolved
-        The bracket rests on tests that were not decided (``proved`` False):
-        the proved bracket is wider than ``rtol``.
+        The bracket rests on tests that were not decided (``proved`` False, or
+        margins within their errors): the proved bracket is wider than ``rtol``.
 
     Examples
     --------
