@@ -36,7 +36,9 @@ def test_graph_solution_is_the_stabilizing_riccati_solution(seed, balance):
     status, X, gap, T11, Z1, lu, piv = rk.graph_solution(H, np.linalg.norm(H, 1), balance)
     assert status == rk.OK
     X_ref = scipy.linalg.solve_continuous_are(A, B, C.T @ C, np.eye(B.shape[1]))
-    np.testing.assert_allclose(X, X_ref, rtol=1e-9, atol=1e-10 * np.linalg.norm(X_ref))
+    # Both solvers are backward stable; the first-order error bound ε‖H‖₁/gap is below 1e-13 for
+    # these draws (gap ≥ 0.097), the measured difference at most 4e-14 relative.
+    np.testing.assert_allclose(X, X_ref, rtol=1e-11, atol=1e-11 * np.linalg.norm(X_ref))
     # H [Z11; Z21] = [Z11; Z21] T11 with T11 stable, and gap = min |Re λ(H)|.
     np.testing.assert_allclose(H @ Z1, Z1 @ T11, atol=1e-12 * np.linalg.norm(H, 1))
     assert np.max(np.linalg.eigvals(T11).real) < 0
@@ -74,7 +76,7 @@ def test_stable_solution_scaling_is_exact_and_in_place():
     assert sigma > 1  # the small G block is scaled up
     np.testing.assert_array_equal(H[:4, 4:], H0[:4, 4:] * sigma)
     X_ref = scipy.linalg.solve_continuous_are(A, B / np.sqrt(1e3), C.T @ C * 1e3, np.eye(2))
-    np.testing.assert_allclose(X, X_ref, rtol=1e-8)
+    np.testing.assert_allclose(X, X_ref, rtol=1e-11)  # measured 2e-14; delta (the error bound) 3e-15
     assert 0 < delta < 1e-10
 
 
@@ -111,12 +113,12 @@ def test_riccati_solution_derivative_against_a_lyapunov_oracle():
     assert status == rk.OK and np.isfinite(c)
     R = R0 - gamma**2 * E
     X_ref = scipy.linalg.solve_continuous_are(A, B, C1.T @ C1, R)
-    np.testing.assert_allclose(X, X_ref, rtol=1e-9)
-    np.testing.assert_allclose(lam, np.linalg.eigvalsh(X_ref), rtol=1e-9)
+    np.testing.assert_allclose(X, X_ref, rtol=1e-11)  # measured 5e-14 (as above)
+    np.testing.assert_allclose(lam, np.linalg.eigvalsh(X_ref), rtol=1e-11)
     F = -np.linalg.solve(R, B.T @ X_ref)
     A_cl = A + B @ F
     dX = scipy.linalg.solve_continuous_lyapunov(A_cl.T, 2 * gamma * F[:1].T @ F[:1])  # X′ ⪯ 0
     a = rng.standard_normal(n)
-    assert rk.quadratic(W, c, lu, piv, a) == pytest.approx(a @ dX @ a, rel=1e-8)
+    assert rk.quadratic(W, c, lu, piv, a) == pytest.approx(a @ dX @ a, rel=1e-11)  # measured 4e-14
     # R(γ) singular (γ = 0 with R0 = diag(0, 1)): named status, no solution.
     assert rk.riccati_solution(H0, Gb, Gc, R0, E, 0.0, 1)[0] == rk.R_SINGULAR
