@@ -196,8 +196,13 @@ class _GammaTest:
     Y: np.ndarray | None = None
     rho: float = float("nan")
     RiGc: tuple = (None, None)  # R⁻¹Gc and R̃⁻¹Gc of the two Hamiltonians (``_hamiltonian``), where computed
-    proved: bool = True  # False: X or Y ⪰ 0 could not be decided at working precision (``_psd_test``, nan margin)
     margin_errors: dict = field(default_factory=dict)  # error bound of the ρ margin (``_rho_margin_error``)
+
+    @property
+    def proved(self) -> bool:
+        """False where X or Y ⪰ 0 could not be decided at working precision (nan margin of the
+        failed condition, ``_psd_test``)."""
+        return not math.isnan(self.margins.get(self.failed, 0.0))
 
 
 def _plant_arrays(P, nmeas, ncon, name):
@@ -383,9 +388,13 @@ def _h2_bound(nz: _Normalized) -> float:
         if status != rk.OK:
             return 0.0
         sols.append(X)
-    X2, Y2 = sols
-    _, ly, Vy = rk.symmetric_eigen(Y2)
-    return math.sqrt(max(_rho_xy(X2, ly, Vy)[0], 0.0))
+    return math.sqrt(max(_rho_pair(*sols), 0.0))
+
+
+def _rho_pair(X, Y):
+    """ρ(XY) for X ⪰ 0 and Y ⪰ 0 (``_rho_xy`` after the eigen-decomposition of Y)."""
+    _, ly, Vy = rk.symmetric_eigen(Y)
+    return _rho_xy(X, ly, Vy)[0]
 
 
 def _rho_xy(X, ly, Vy):
@@ -437,19 +446,15 @@ def _hamiltonian_y(nz: _Normalized, gamma: float):
     return _hamiltonian(*nz.ham_y, gamma)
 
 
-def _graph_basis_solution(H, balance, h1=None):
-    """X = Z21 Z11⁻¹ from the stable invariant subspace [Z11; Z21] of H (ordered real Schur
-    form, LAPACK dgees + dtrsen; with ``balance`` H is first scaled by LAPACK dgebal, a
-    diagonal similarity, and Z scaled back).  H is not modified; ``h1`` is ‖H‖₁ if known.
-    Returns (X symmetrized, min |Re λ(H)|, reason, basis) with basis = (T11, [Z11; Z21], LU
-    factors and pivots of Z11ᵀ): H [Z11; Z21] = [Z11; Z21] T11.  X is None when H has an eigenvalue
-    with |Re λ| ≤ 100 (2n) ε ‖H‖₁ (the backward error of the Schur form: the stable and
-    antistable halves cannot be separated) or Z11 is singular.  Computed by
-    :func:`synth.riccati_kernel.graph_solution`."""
-    status, X, gap, T11, Z1, lu, piv = rk.graph_solution(H, _lange("1", H) if h1 is None else h1, balance)
-    if status != rk.OK:
-        return None, gap, rk.REASONS[status], None
-    return X, gap, "", (T11, Z1, lu, piv)
+def _balanced_solution(H):
+    """Second opinion on the Riccati solution of H: X = Z21 Z11⁻¹ from the stable invariant
+    subspace [Z11; Z21] of H first scaled by LAPACK dgebal (a diagonal similarity: the same X,
+    another rounding; :func:`synth.riccati_kernel.graph_solution`).  H is not modified.
+    Returns (X or None, reason): None when H has an eigenvalue with |Re λ| ≤ 100 (2n) ε ‖H‖₁
+    (the backward error of the Schur form: the stable and antistable halves cannot be
+    separated) or Z11 is singular."""
+    status, X, *_ = rk.graph_solution(H, 0.0, True)  # ‖H‖₁ is taken after balancing
+    return (X, "") if status == rk.OK else (None, rk.REASONS[status])
 
 
 def _psd_test(lam, check):
@@ -483,7 +488,7 @@ def _psd_test(lam, check):
     if lo < -_SQRT_EPS * (1.0 + max(abs(lo), abs(hi))):
         return False, 1.0 / lam[0], f"lambda_min = {lam[0]:.3g}"
     if _FINITE * delta * hi >= 1.0:
-        X2, _, why, _ = _graph_basis_solution(Hs, balance=True)
+        X2, why = _balanced_solution(Hs)
         lam2 = rk.symmetric_eigen(X2)[1] if X2 is not None else None
         if lam2 is None or lam2[0] < -_SQRT_EPS * (1.0 + max(abs(lam2[0]), abs(lam2[-1]))) \
                 or abs(lam2[-1] - hi) * _FINITE > hi:
@@ -575,11 +580,10 @@ def _rho_margin_error(gamma, m, lx, cx, ly, cy):
     e0 = 0.5 * (dx * max(lx[-1], 0.0) / sx + dy * max(ly[-1], 0.0) / sy)
     if e0 <= _RHO_RESOLUTION or abs(m) > 1e3 * e0:
         return e0
-    X2, Y2 = _graph_basis_solution(Hx, balance=True)[0], _graph_basis_solution(Hy, balance=True)[0]
+    X2, Y2 = _balanced_solution(Hx)[0], _balanced_solution(Hy)[0]
     if X2 is None or Y2 is None:
         return math.inf
-    _, ly2, Vy2 = rk.symmetric_eigen(Y2 * sy)
-    return abs(m - _rho_margin(gamma, _rho_xy(X2 * sx, ly2, Vy2)[0]))
+    return abs(m - _rho_margin(gamma, _rho_pair(X2 * sx, Y2 * sy)))
 
 
 def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
@@ -594,11 +598,10 @@ def _admissible(nz: _Normalized, gamma: float) -> _GammaTest:
         return _GammaTest(gamma, False, "hamiltonian", f"gamma <= the D11 bound {nz.d11_bound:.6g}", margins, slopes)
     X, lx, _, fx, rx, cx, failed, why = _riccati_condition(nz, "X", gamma, margins, slopes)
     if failed:
-        return _GammaTest(gamma, False, failed, why, margins, slopes, X, proved=not math.isnan(margins.get(failed, 0)))
+        return _GammaTest(gamma, False, failed, why, margins, slopes, X)
     Y, ly, Vy, fy, ry, cy, failed, why = _riccati_condition(nz, "Y", gamma, margins, slopes)
     if failed:
-        return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y,
-                          proved=not math.isnan(margins.get(failed, 0)))
+        return _GammaTest(gamma, False, failed, why, margins, slopes, X, Y)
     if nz.zero_x or nz.zero_y:
         margins["rho"] = math.inf
         return _GammaTest(gamma, True, "", "", margins, slopes, X, Y, 0.0, (rx, ry))

@@ -173,10 +173,14 @@ def symmetric_eigen(X):
 
 @njit(cache=True)
 def graph_solution(H, h1, balance):
-    """X = Z21 Z11⁻¹ from the stable invariant subspace [Z11; Z21] of H (``_graph_basis_solution``
-    of :mod:`synth.hinf_riccati`); h1 = ‖H‖₁ (recomputed after balancing).
+    """X = Z21 Z11⁻¹ from the stable invariant subspace [Z11; Z21] of H: ordered real Schur form
+    (LAPACK dgees + dtrsen); with ``balance`` H is first scaled by LAPACK dgebal, a diagonal
+    similarity, and Z scaled back.  h1 = ‖H‖₁ (recomputed after balancing); H is not modified.
+    The subspace is refused (IMAGINARY_AXIS) when an eigenvalue has |Re λ| ≤ 100 (2n) ε ‖H‖₁,
+    the backward error of the Schur form.
 
-    Returns (status, X, min |Re λ(H)|, T11, [Z11; Z21], LU factors and 0-based pivots of Z11ᵀ)."""
+    Returns (status, X, min |Re λ(H)|, T11, [Z11; Z21], LU factors and 0-based pivots of Z11ᵀ),
+    H [Z11; Z21] = [Z11; Z21] T11."""
     n2 = H.shape[0]
     n = n2 // 2
     empty = np.empty((0, 0))
