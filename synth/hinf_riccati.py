@@ -457,6 +457,12 @@ def _balanced_solution(H):
     return (X, "") if status == rk.OK else (None, rk.REASONS[status])
 
 
+def _below_roundoff(lo, hi):
+    """Whether the smallest eigenvalue lo of X̃ (largest hi) is negative beyond the round-off of a
+    singular X: lo < −√ε (1 + max(|lo|, |hi|)) (``_psd_test``)."""
+    return lo < -_SQRT_EPS * (1.0 + max(abs(lo), abs(hi)))
+
+
 def _psd_test(lam, check):
     """X ⪰ 0 test and its margin, from the ascending eigenvalues ``lam`` of X: (ok, margin, detail).
 
@@ -485,13 +491,12 @@ def _psd_test(lam, check):
     if not math.isfinite(lam[0]):
         return False, np.nan, "eigenvalues could not be computed"
     lo, hi = lam[0] / sigma, lam[-1] / sigma
-    if lo < -_SQRT_EPS * (1.0 + max(abs(lo), abs(hi))):
+    if _below_roundoff(lo, hi):
         return False, 1.0 / lam[0], f"lambda_min = {lam[0]:.3g}"
     if _FINITE * delta * hi >= 1.0:
         X2, why = _balanced_solution(Hs)
         lam2 = rk.symmetric_eigen(X2)[1] if X2 is not None else None
-        if lam2 is None or lam2[0] < -_SQRT_EPS * (1.0 + max(abs(lam2[0]), abs(lam2[-1]))) \
-                or abs(lam2[-1] - hi) * _FINITE > hi:
+        if lam2 is None or _below_roundoff(lam2[0], lam2[-1]) or abs(lam2[-1] - hi) * _FINITE > hi:
             found = f"{lam2[-1] * sigma:.3g}" if lam2 is not None else why
             return False, np.nan, (f"unbounded at working precision: lambda_max = {lam[-1]:.3g}, "
                                    f"{found} from the balanced Hamiltonian")
